@@ -1,8 +1,16 @@
-"""The seed's cut cells on the lattice, rebuilt every step (see ``kernels.cut``)."""
+"""The seed's cut cells on the lattice, rebuilt every step (see ``kernels.cut``).
+
+Two implementations of one interface, as for the fluid: :class:`CutCells` (Taichi) and
+:class:`NativeCutCells` (C, CPU); :func:`make_cut_cells` picks one. Call order:
+construct with the seeds' body-frame surfaces, then ``update(rotations, fluid.params)`` once
+per step before ``fluid.step(cuts)``; ``n_links``, ``n_slots``, ``links()`` and
+``blocked_mask()`` describe the last update.
+"""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any, Literal
 
 import numpy as np
 
@@ -138,13 +146,132 @@ class CutCells:
 
     def blocked_mask(self) -> np.ndarray:
         """(B, n, n, n) int64: the blocked-pull bit mask of every cell (0 where uncut)."""
-        out = np.zeros((self.batch, self.n, self.n, self.n), np.int64)
-        k = self.n_slots
-        cells = self.slot_cell.to_numpy()[:k]
-        out[cells[:, 0], cells[:, 1], cells[:, 2], cells[:, 3]] = (
-            self.slot_mask.to_numpy()[:k].astype(np.int64) & 0xFFFFFFFF
+        cells = self.slot_cell.to_numpy()[: self.n_slots]
+        return _mask_grid(self.batch, self.n, cells, self.slot_mask.to_numpy())
+
+
+class NativeCutCells:
+    """Cut-cell state on numpy arrays, rebuilt by the C kernels (same arguments as
+    :class:`CutCells`; ``threads`` None: all cores). Links come in face order and slots in
+    order of first claim, whatever the thread count."""
+
+    native = True
+    """Marks a cut-cell set :class:`shared.sim.fluid.NativeFluid` can read."""
+
+    def __init__(
+        self,
+        n: int,
+        batch: int,
+        verts_body: np.ndarray,
+        faces: np.ndarray,
+        vert_batch: np.ndarray,
+        face_batch: np.ndarray,
+        areas: np.ndarray,
+        threads: int | None = None,
+    ) -> None:
+        from shared.sim.lattice import LINE_TABLE
+
+        self.n, self.batch, self.threads = int(n), int(batch), threads
+        self.verts_body = np.ascontiguousarray(verts_body, np.float32)
+        self.vert_batch = np.ascontiguousarray(vert_batch, np.int32)
+        self.faces = np.ascontiguousarray(faces, np.int32)
+        self.face_batch = np.ascontiguousarray(face_batch, np.int32)
+        self.verts_grid = np.zeros_like(self.verts_body)
+        self.lines = np.ascontiguousarray(LINE_TABLE, np.int32)
+        self.slot = np.full(self.batch * self.n**3, -1, np.int32)
+        total_area = float(np.sum(areas))
+        self._grow_links(int(max(MIN_CAPACITY, LINKS_PER_AREA * total_area)))
+        self._grow_slots(int(max(MIN_CAPACITY, SLOTS_PER_AREA * total_area)))
+        self.n_slots = self.n_links = 0
+
+    def _grow_links(self, links: int) -> None:
+        self.link_cell = np.zeros((links, 4), np.int32)
+        self.link_dir = np.zeros(links, np.int32)
+        self.link_q = np.zeros(links, np.float32)
+
+    def _grow_slots(self, slots: int) -> None:
+        slots = min(slots, self.batch * self.n**3)
+        self.slot_cell = np.zeros((slots, 4), np.int32)
+        self.slot_mask = np.zeros(slots, np.int32)
+        self.slot_q = np.zeros((slots, 27), np.float32)
+        self.slot[:] = -1
+        self.n_slots = 0
+
+    def update(self, rotations: np.ndarray, params: np.ndarray) -> None:
+        """Rebuild the cut cells for body-to-grid rotations (B, 3, 3) and the centres in
+        ``params`` (B, 12) (columns 9–11)."""
+        from shared.sim import native
+
+        rot = np.ascontiguousarray(rotations, np.float32)
+        par = np.ascontiguousarray(params, np.float32)
+        for _attempt in range(4):
+            found = native.cut_links(
+                self.n,
+                self.verts_body,
+                self.vert_batch,
+                rot,
+                par,
+                self.verts_grid,
+                self.faces,
+                self.face_batch,
+                self.lines,
+                self.link_cell,
+                self.link_dir,
+                self.link_q,
+                self.threads,
+            )
+            if found <= len(self.link_dir):
+                break
+            self._grow_links(2 * found)
+        else:  # pragma: no cover - the second call always fits
+            raise SimulationDiverged("runaway", 0, "cut-link capacity exhausted")
+        for _attempt in range(4):
+            used = native.cut_slots(
+                self.n,
+                found,
+                self.link_cell,
+                self.link_dir,
+                self.link_q,
+                self.slot,
+                self.n_slots,
+                self.slot_cell,
+                self.slot_mask,
+                self.slot_q,
+            )
+            if used <= len(self.slot_mask):
+                break
+            self._grow_slots(2 * used)
+        else:  # pragma: no cover - the second call always fits
+            raise SimulationDiverged("runaway", 0, "cut-cell capacity exhausted")
+        self.n_slots, self.n_links = used, found
+
+    def links(self) -> LinkTable:
+        """The cut links found by the last :meth:`update`."""
+        k = self.n_links
+        return LinkTable(
+            self.link_cell[:k].copy(), self.link_dir[:k].copy(), self.link_q[:k].copy()
         )
-        return out
+
+    def blocked_mask(self) -> np.ndarray:
+        """(B, n, n, n) int64: the blocked-pull bit mask of every cell (0 where uncut)."""
+        return _mask_grid(self.batch, self.n, self.slot_cell[: self.n_slots], self.slot_mask)
+
+
+def _mask_grid(batch: int, n: int, cells: np.ndarray, masks: np.ndarray) -> np.ndarray:
+    out = np.zeros((batch, n, n, n), np.int64)
+    out[cells[:, 0], cells[:, 1], cells[:, 2], cells[:, 3]] = (
+        masks[: len(cells)].astype(np.int64) & 0xFFFFFFFF
+    )
+    return out
+
+
+def make_cut_cells(
+    kernels: Literal["native", "taichi"], *args: Any, threads: int | None = None
+) -> CutCells | NativeCutCells:
+    """Cut cells for the given (resolved) kernels; ``args`` as for :class:`CutCells`."""
+    if kernels == "native":
+        return NativeCutCells(*args, threads=threads)
+    return CutCells(*args)
 
 
 def _upload_i32(a: np.ndarray) -> object:

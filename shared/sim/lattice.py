@@ -41,6 +41,23 @@ LINK_DIRECTIONS: tuple[int, ...] = tuple(
 )
 """The 13 velocities whose last nonzero component is +1: one per lattice line direction."""
 
+
+def _line(i: int) -> tuple[int, tuple[int, int, int], int, int, int]:
+    d = VELOCITIES[i]
+    k = max(ax for ax in range(3) if d[ax])
+    a, c = (ax for ax in range(3) if ax != k)
+    return i, d, k, a, c
+
+
+N_LINES = 13
+"""The lattice line directions of D3Q27."""
+
+LINE_TABLE: tuple[tuple[int, ...], ...] = tuple(
+    (i, OPPOSITE[i], k, a, c, d[a], d[c]) for i, d, k, a, c in (_line(j) for j in LINK_DIRECTIONS)
+)
+"""Per line direction (the cut-cell kernels): velocity index of d, of −d, the axis k
+parametrising the line (d_k = +1), the two axes a, c across it, and d_a, d_c."""
+
 SECOND_ORDER = ("xx", "yy", "zz", "xy", "xz", "yz")
 """Order of the six second-order components in storage."""
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import Literal, NamedTuple
 
 import numpy as np
 
@@ -26,6 +26,7 @@ from shared.sim.checks import (
     check_lattice,
     check_launch,
 )
+from shared.sim.fluid import Kernels
 from shared.sim.lattice import Storage
 from shared.sim.rigid import BodyState, MassModel, advance, euler_matrix, mass_model
 from shared.sim.trajectory import Trajectory
@@ -51,7 +52,9 @@ class RunOptions:
     """How to run (not what to simulate): threads, storage, checks, flow output."""
 
     threads: int | None = None
-    """Taichi CPU threads; None: all cores."""
+    """CPU threads (Taichi and the native kernels); None: all cores."""
+    kernels: Kernels = "auto"
+    """Lattice and cut-cell kernels: ``native`` C on the CPU, ``taichi``, or ``auto``."""
     storage: Storage = DEFAULT_STORAGE
     limits: DivergenceLimits = DEFAULT_LIMITS
     flow_every: int = 0
@@ -107,19 +110,30 @@ def simulate_batch(
     flights = [FlightItem(*it) for it in items]
     if not flights:
         return []
+    from shared.sim.fluid import resolve_kernels
     from shared.sim.runtime import ensure_taichi
 
-    ensure_taichi(spec.arch, opts.threads)
-    run = _BatchRun(flights, spec, opts)
+    arch: str = spec.arch
+    kernels = resolve_kernels(opts.kernels, arch) if arch == "cpu" else "taichi"
+    if kernels == "taichi":  # the native CPU path never needs Taichi
+        arch = ensure_taichi(spec.arch, opts.threads)
+        kernels = resolve_kernels(opts.kernels, arch)
+    run = _BatchRun(flights, spec, opts, kernels)
     return run.run(progress)
 
 
 class _BatchRun:
     """State of one batched run; the host side of every step lives here."""
 
-    def __init__(self, flights: list[FlightItem], spec: SimulationSpec, opts: RunOptions) -> None:
-        from shared.sim.cutcells import CutCells
-        from shared.sim.fluid import PARAMS_WIDTH, Fluid
+    def __init__(
+        self,
+        flights: list[FlightItem],
+        spec: SimulationSpec,
+        opts: RunOptions,
+        kernels: Literal["native", "taichi"],
+    ) -> None:
+        from shared.sim.cutcells import make_cut_cells
+        from shared.sim.fluid import PARAMS_WIDTH, make_fluid
 
         self.spec, self.opts = spec, opts
         self.units = LatticeUnits.from_spec(spec)
@@ -142,9 +156,12 @@ class _BatchRun:
         self.prev_load = np.zeros((self.batch, 6))
         self.alive = np.ones(self.batch, bool)
         self._fill_params()
-        self.fluid = Fluid(
+        self.kernels = kernels
+        self.fluid = make_fluid(
             self.n,
             self.batch,
+            kernels=self.kernels,
+            threads=opts.threads,
             tau=self.units.tau(spec.viscosity),
             storage=opts.storage,
             smagorinsky=spec.smagorinsky,
@@ -161,7 +178,8 @@ class _BatchRun:
             fb.append(np.full(len(f.mesh.faces), b))
             areas.append(f.mesh.area() * spec.cells_per_unit**2)
             offset += len(v)
-        self.cuts = CutCells(
+        self.cuts = make_cut_cells(
+            self.kernels,
             self.n,
             self.batch,
             np.concatenate(verts),
@@ -169,6 +187,7 @@ class _BatchRun:
             np.concatenate(vb),
             np.concatenate(fb),
             np.asarray(areas),
+            threads=opts.threads,
         )
         self.errors: list[SimulationDiverged | None] = [None] * self.batch
         self.max_mach = np.zeros(self.batch)

@@ -14,16 +14,18 @@ def _rotation(seed: int) -> np.ndarray:
     return q if np.linalg.det(q) > 0 else -q
 
 
-def _cuts(n: int, verts: np.ndarray, faces: np.ndarray, rot: np.ndarray, center: np.ndarray):
-    from shared.sim.cutcells import CutCells
-    from shared.sim.fluid import Fluid
+def _cuts(
+    kernels: str, n: int, verts: np.ndarray, faces: np.ndarray, rot: np.ndarray, center: np.ndarray
+):
+    from shared.sim.cutcells import make_cut_cells
+    from shared.sim.fluid import make_fluid
 
-    fluid = Fluid(n, 1, tau=0.6)
+    fluid = make_fluid(n, 1, kernels=kernels, tau=0.6)
     params = np.zeros((1, 12), np.float32)
     params[0, 9:12] = center
     fluid.set_params(params)
-    cuts = CutCells(
-        n, 1, verts, faces, np.zeros(len(verts)), np.zeros(len(faces)), np.array([100.0])
+    cuts = make_cut_cells(
+        kernels, n, 1, verts, faces, np.zeros(len(verts)), np.zeros(len(faces)), np.array([100.0])
     )
     cuts.update(rot[None], fluid.params)
     return cuts
@@ -37,7 +39,7 @@ def _icosphere(radius: float) -> tuple[np.ndarray, np.ndarray]:
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
-def test_closed_shell_leaks_nowhere(taichi_cpu: str, seed: int) -> None:
+def test_closed_shell_leaks_nowhere(kernels: str, seed: int) -> None:
     """Every link from inside a rotated polyhedron to outside is cut (seams included)."""
     import trimesh
 
@@ -45,7 +47,7 @@ def test_closed_shell_leaks_nowhere(taichi_cpu: str, seed: int) -> None:
     verts, faces = _icosphere(5.2)
     rot = _rotation(seed)
     center = np.array([7.5, 7.3, 7.6])
-    cuts = _cuts(n, verts, faces, rot, center)
+    cuts = _cuts(kernels, n, verts, faces, rot, center)
     mask = cuts.blocked_mask()[0]
     world = trimesh.Trimesh(verts @ rot.T + center, faces)
     grid = np.stack(np.meshgrid(*[np.arange(n)] * 3, indexing="ij"), -1).reshape(-1, 3)
@@ -70,12 +72,12 @@ def test_closed_shell_leaks_nowhere(taichi_cpu: str, seed: int) -> None:
     assert leaks == 0
 
 
-def test_open_plate_blocks_both_sides_with_consistent_q(taichi_cpu: str) -> None:
+def test_open_plate_blocks_both_sides_with_consistent_q(kernels: str) -> None:
     from shared.sim.testing import flat_plate
 
     plate = flat_plate(4.0, 3.0)
     rot = _rotation(5)
-    cuts = _cuts(16, plate.vertices, plate.faces, rot, np.full(3, 7.5))
+    cuts = _cuts(kernels, 16, plate.vertices, plate.faces, rot, np.full(3, 7.5))
     table = cuts.links()
     assert len(table.q) > 100
     assert table.q.min() >= 0.0 and table.q.max() <= 1.0
@@ -90,15 +92,21 @@ def test_open_plate_blocks_both_sides_with_consistent_q(taichi_cpu: str) -> None
             assert q + q_at[(other, OPPOSITE[i])] == pytest.approx(1.0, abs=1e-4)
 
 
-def test_cut_links_follow_the_surface_area(taichi_cpu: str) -> None:
+def test_cut_links_follow_the_surface_area(kernels: str) -> None:
     """Twice the plate area, about twice the cut links (work ∝ surface)."""
     from shared.sim.testing import flat_plate
 
     rot = _rotation(3)
     small = _cuts(
-        24, flat_plate(3.0, 3.0).vertices, flat_plate(3.0, 3.0).faces, rot, np.full(3, 11.5)
+        kernels,
+        24,
+        flat_plate(3.0, 3.0).vertices,
+        flat_plate(3.0, 3.0).faces,
+        rot,
+        np.full(3, 11.5),
     )
     big = _cuts(
+        kernels,
         24,
         flat_plate(3.0 * np.sqrt(2), 3.0 * np.sqrt(2)).vertices,
         flat_plate(3.0 * np.sqrt(2), 3.0 * np.sqrt(2)).faces,

@@ -55,11 +55,11 @@ def _taylor_green(n: int, u0: float) -> tuple[np.ndarray, np.ndarray, float]:
 
 
 @pytest.mark.parametrize("storage", ["mixed16", pytest.param("float32", marks=pytest.mark.slow)])
-def test_taylor_green_energy_decays_at_2_nu_k2(taichi_cpu: str, storage: Storage) -> None:
-    from shared.sim.fluid import Fluid
+def test_taylor_green_energy_decays_at_2_nu_k2(kernels: str, storage: Storage) -> None:
+    from shared.sim.fluid import make_fluid
 
     n, nu = 16, 0.04  # a larger lattice viscosity than flight (τ = 0.62): a resolved decay
-    fluid = Fluid(n, 1, tau=0.5 + 3 * nu, storage=storage, periodic=True)
+    fluid = make_fluid(n, 1, kernels=kernels, tau=0.5 + 3 * nu, storage=storage, periodic=True)
     rho, u, k = _taylor_green(n, 0.02)
     fluid.set_macroscopic(rho, u)
     energy = []
@@ -74,12 +74,12 @@ def test_taylor_green_energy_decays_at_2_nu_k2(taichi_cpu: str, storage: Storage
     assert rate == pytest.approx(expected, rel=0.03)
 
 
-def test_empty_translating_domain_stays_uniform(taichi_cpu: str) -> None:
+def test_empty_translating_domain_stays_uniform(kernels: str) -> None:
     """The frame accelerates (−ρa on the air) and the far field follows: no gradients."""
-    from shared.sim.fluid import PARAMS_WIDTH, Fluid
+    from shared.sim.fluid import PARAMS_WIDTH, make_fluid
 
     n = 16
-    fluid = Fluid(n, 1, tau=0.50018, smagorinsky=0.14)
+    fluid = make_fluid(n, 1, kernels=kernels, tau=0.50018, smagorinsky=0.14)
     accel = np.array([2e-5, -1e-5, 3e-5])  # lattice units (≈ 10 m/s² at the defaults)
     params = np.zeros((1, PARAMS_WIDTH), np.float32)
     params[0, 9:12] = n / 2

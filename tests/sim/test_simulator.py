@@ -19,16 +19,20 @@ def test_seed_at_rest_without_gravity_stays_put(taichi_cpu: str) -> None:
     assert np.abs(traj.position).max() < 1e-9  # m
 
 
-def _held_plate_loads(n: int, speed: float, steps: int) -> np.ndarray:
+def _held_plate_loads(kernels: str, n: int, speed: float, steps: int) -> np.ndarray:
     """(steps, 6) force and torque (lattice units) on a broadside square plate held in a
     uniform stream along +z."""
-    from shared.sim.cutcells import CutCells
-    from shared.sim.fluid import Fluid
+    from shared.sim.cutcells import make_cut_cells
+    from shared.sim.fluid import make_fluid
     from shared.sim.simulator import grid_center
 
     spec = SimulationSpec(grid=n)
-    fluid = Fluid(
-        n, 1, tau=0.5 + 3 * spec.viscosity * spec.dt / spec.dx**2, smagorinsky=spec.smagorinsky
+    fluid = make_fluid(
+        n,
+        1,
+        kernels=kernels,
+        tau=0.5 + 3 * spec.viscosity * spec.dt / spec.dx**2,
+        smagorinsky=spec.smagorinsky,
     )
     params = np.zeros((1, 12), np.float32)
     params[0, 5] = speed
@@ -37,8 +41,15 @@ def _held_plate_loads(n: int, speed: float, steps: int) -> np.ndarray:
     fluid.fill_uniform()
     plate = flat_plate(4.0 / 3.0, 4.0 / 3.0)  # 8 × 8 cells at 3 cells per unit
     verts = plate.vertices * spec.cells_per_unit
-    cuts = CutCells(
-        n, 1, verts, plate.faces, np.zeros(len(verts)), np.zeros(plate.n_faces), np.array([64.0])
+    cuts = make_cut_cells(
+        kernels,
+        n,
+        1,
+        verts,
+        plate.faces,
+        np.zeros(len(verts)),
+        np.zeros(plate.n_faces),
+        np.array([64.0]),
     )
     cuts.update(np.eye(3)[None], fluid.params)
     loads = []
@@ -48,9 +59,12 @@ def _held_plate_loads(n: int, speed: float, steps: int) -> np.ndarray:
     return np.asarray(loads)
 
 
-@pytest.fixture(scope="module")
-def held_plate(taichi_cpu: str) -> np.ndarray:
-    return _held_plate_loads(24, 0.02, 500)
+@pytest.fixture(scope="module", params=["native", "taichi"])
+def held_plate(request: pytest.FixtureRequest) -> np.ndarray:
+    """Loads on the held plate, from each kernel implementation."""
+    if request.param == "taichi":
+        request.getfixturevalue("taichi_cpu")
+    return _held_plate_loads(request.param, 24, 0.02, 500)
 
 
 def test_flat_plate_drag_coefficient_is_physical(held_plate: np.ndarray) -> None:

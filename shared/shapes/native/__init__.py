@@ -1,11 +1,5 @@
-"""The compiled Gaussian-kernel sums (``gauss_field.c``), built on first use and cached.
-
-The C source ships with the package; the first call compiles it with the machine's own gcc
-(``-O3 -march=native -fopenmp``, about a second) into a shared object in a cache folder keyed
-by a hash of the source, the flags, the compiler and the CPU, then loads it through ctypes.
-Later processes find the cached file and load it in milliseconds. Concurrent first calls
-(several workers starting together) are safe: each builds into a temporary file and renames
-it into place atomically.
+"""The compiled Gaussian-kernel sums (``gauss_field.c``), built on first use and cached
+(see :mod:`shared.native`).
 
 No numpy array crosses the boundary without being made contiguous structure-of-arrays
 ``(3, n)`` first; see :func:`field`, :func:`field_adjoint`, :func:`flow`, :func:`varifold`.
@@ -14,30 +8,17 @@ No numpy array crosses the boundary without being made contiguous structure-of-a
 from __future__ import annotations
 
 import ctypes
-import hashlib
-import os
-import platform
-import shutil
-import subprocess
-import tempfile
-import threading
 from pathlib import Path
 
 import numpy as np
 
 from shared.errors import ConfigurationError
+from shared.native import DEFAULT_CACHE_DIR, NativeLibrary
 
 SOURCE_DIR = Path(__file__).resolve().parent
-"""Where ``gauss_field.c`` and ``gauss_field.h`` live."""
-
-DEFAULT_CACHE_DIR = Path.home() / ".cache" / "samara" / "native"
-"""Where compiled kernels are kept between processes."""
+"""Where ``gauss_field.c`` and its headers live."""
 
 COMPILE_FLAGS: tuple[str, ...] = (
-    "-O3",
-    "-march=native",
-    "-mprefer-vector-width=512",
-    "-fopenmp",
     # The kernels only ever see finite values (inputs are validated); these let gcc vectorise
     # the exp and the six reductions without licensing any change of rounding elsewhere.
     # -ffast-math itself is avoided: it would link crtfastmath and flush denormals to zero
@@ -48,64 +29,14 @@ COMPILE_FLAGS: tuple[str, ...] = (
     "-fno-signed-zeros",
     "-ffinite-math-only",
     "-ffp-contract=fast",
-    "-fPIC",
-    "-shared",
 )
-"""gcc flags of the kernel library."""
+"""gcc flags of the kernel library, beyond :data:`shared.native.BASE_FLAGS`."""
 
 BLOCK = 256
 """Points per cache block of the pair loops (measured best of 128..1024 at n = 5000)."""
 
 GROUPS = 32
 """Fixed partition of the block pairs; fixes the summation order whatever the threads."""
-
-_lock = threading.Lock()
-_library: ctypes.CDLL | None = None
-_failure: str | None = None
-
-
-def _cpu_signature() -> str:
-    try:
-        text = Path("/proc/cpuinfo").read_text()
-    except OSError:
-        return platform.processor()
-    for line in text.splitlines():
-        if line.startswith("flags"):
-            return line
-    return platform.processor()
-
-
-def _build_key(compiler: str) -> str:
-    h = hashlib.sha256()
-    for name in ("gauss_field.c", "gauss_field.h", "varifold.h"):
-        h.update((SOURCE_DIR / name).read_bytes())
-    h.update(" ".join(COMPILE_FLAGS).encode())
-    version = subprocess.run(
-        [compiler, "--version"], capture_output=True, text=True, check=False
-    ).stdout
-    h.update(version.encode())
-    h.update(_cpu_signature().encode())
-    return h.hexdigest()[:16]
-
-
-def build(cache_dir: Path = DEFAULT_CACHE_DIR) -> Path:
-    """Compile the kernels (if not cached yet) and return the shared object's path."""
-    compiler = shutil.which("gcc") or shutil.which("cc")
-    if compiler is None:
-        raise ConfigurationError("the native shooting kernels need gcc, and none was found")
-    target = cache_dir / f"gauss_field-{_build_key(compiler)}.so"
-    if target.exists():
-        return target
-    cache_dir.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(suffix=".so", dir=cache_dir)
-    os.close(fd)
-    cmd = [compiler, *COMPILE_FLAGS, "-o", tmp, str(SOURCE_DIR / "gauss_field.c"), "-lm"]
-    result = subprocess.run(cmd, capture_output=True, text=True, check=False)
-    if result.returncode != 0:
-        Path(tmp).unlink(missing_ok=True)
-        raise ConfigurationError(f"compiling the native kernels failed: {result.stderr[-2000:]}")
-    os.replace(tmp, target)
-    return target
 
 
 def _declare(lib: ctypes.CDLL) -> None:
@@ -125,31 +56,30 @@ def _declare(lib: ctypes.CDLL) -> None:
         fn.restype = i32
 
 
+LIBRARY = NativeLibrary(
+    "gauss_field",
+    SOURCE_DIR,
+    ("gauss_field.c",),
+    ("gauss_field.h", "varifold.h"),
+    COMPILE_FLAGS,
+    _declare,
+)
+"""The Gaussian-kernel library."""
+
+
+def build(cache_dir: Path = DEFAULT_CACHE_DIR) -> Path:
+    """Compile the kernels (if not cached yet) and return the shared object's path."""
+    return LIBRARY.build(cache_dir)
+
+
 def load(cache_dir: Path = DEFAULT_CACHE_DIR) -> ctypes.CDLL:
     """The loaded kernel library (built on the first call); raises ConfigurationError."""
-    global _library, _failure
-    with _lock:
-        if _library is not None:
-            return _library
-        if _failure is not None:
-            raise ConfigurationError(_failure)
-        try:
-            lib = ctypes.CDLL(str(build(cache_dir)))
-            _declare(lib)
-        except (ConfigurationError, OSError) as exc:
-            _failure = str(exc)
-            raise ConfigurationError(_failure) from None
-        _library = lib
-        return lib
+    return LIBRARY.load(cache_dir)
 
 
 def available() -> bool:
     """Whether the kernels can be built and loaded here."""
-    try:
-        load()
-    except ConfigurationError:
-        return False
-    return True
+    return LIBRARY.available()
 
 
 def _soa(a: np.ndarray, dtype: np.dtype) -> np.ndarray:

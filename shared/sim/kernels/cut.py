@@ -32,27 +32,12 @@ Arrays (lattice units, grid coordinates):
 
 import taichi as ti
 
-from shared.sim.lattice import LINK_DIRECTIONS, OPPOSITE, VELOCITIES
+from shared.sim.lattice import LINE_TABLE, N_LINES
+
+_LINES = [list(row) for row in LINE_TABLE]
 
 _UNCLAIMED_MASK = 0x7FFFFFFF
 """atomic_and with this turns −1 (no slot) into a positive marker: a test-and-set."""
-
-
-def _line(i: int) -> tuple[int, tuple[int, int, int], int, int, int]:
-    d = VELOCITIES[i]
-    k = max(ax for ax in range(3) if d[ax])
-    a, c = (ax for ax in range(3) if ax != k)
-    return i, d, k, a, c
-
-
-LINE_TABLE = [
-    [i, OPPOSITE[i], k, a, c, d[a], d[c]] for i, d, k, a, c in (_line(j) for j in LINK_DIRECTIONS)
-]
-N_LINES = 13
-"""The lattice line directions of D3Q27."""
-
-"""Per line direction: velocity index of d, of −d, the axis k parametrising the line
-(d_k = +1), the two axes a, c across it, and d_a, d_c."""
 
 
 @ti.kernel
@@ -180,7 +165,7 @@ def find_links(
     link_q: ti.types.ndarray(),
     counters: ti.types.ndarray(),
 ):
-    lines = ti.Matrix(LINE_TABLE, ti.i32)
+    lines = ti.Matrix(_LINES, ti.i32)
     for t in range(faces.shape[0]):
         b = face_batch[t]
         i0, i1, i2 = faces[t, 0], faces[t, 1], faces[t, 2]

@@ -10,10 +10,11 @@ forcing of the frame's body force −ρa, and the ten post-collision moments go 
 
 Array arguments (B simulations of n³ cells, lattice units):
 
-- ``src32``/``dst32``: (B·n³·4,) float32: ρ, v*x, v*y, v*z of each cell (flat, cell-major;
-  cell index ((b·n + x)·n + y)·n + z)
-- ``src16``/``dst16``: (B·n³·6,) float16 (P × P_SCALE) or float32 (P × 1): P_xx, P_yy, P_zz,
-  P_xy, P_xz, P_yz
+- ``src32``/``dst32``: (4·N,) float32, N = B·n³: ρ, v*x, v*y, v*z, component-major
+  (component k of flat cell c = ((b·n + x)·n + y)·n + z at k·N + c; the CPU kernels of
+  :mod:`shared.sim.native` vectorise along z over this layout)
+- ``src16``/``dst16``: (6·N,) float16 (P × P_SCALE) or float32 (P × 1): P_xx, P_yy, P_zz,
+  P_xy, P_xz, P_yz, component-major likewise
 - ``params``: (B, 12) float32: frame acceleration a (3), far-field velocity (3),
   angular velocity ω (3), centre of mass in grid coordinates (3)
 - ``slot``: (B·n³,) int32: cut-cell slot of the cell or −1 (flat cell index)
@@ -75,17 +76,17 @@ def _rebuild(i: ti.template(), r, vx, vy, vz, v2, pxx, pyy, pzz, pxy, pxz, pyz):
 @ti.func
 def _load(src32: ti.template(), src16: ti.template(), c, p_inv):
     """The ten moments of flat cell index c (P unscaled to float32)."""
-    c4, c6 = 4 * c, 6 * c
-    r = src32[c4]
-    vx = src32[c4 + 1]
-    vy = src32[c4 + 2]
-    vz = src32[c4 + 3]
-    pxx = ti.cast(src16[c6], ti.f32) * p_inv
-    pyy = ti.cast(src16[c6 + 1], ti.f32) * p_inv
-    pzz = ti.cast(src16[c6 + 2], ti.f32) * p_inv
-    pxy = ti.cast(src16[c6 + 3], ti.f32) * p_inv
-    pxz = ti.cast(src16[c6 + 4], ti.f32) * p_inv
-    pyz = ti.cast(src16[c6 + 5], ti.f32) * p_inv
+    total = src32.shape[0] // 4
+    r = src32[c]
+    vx = src32[total + c]
+    vy = src32[2 * total + c]
+    vz = src32[3 * total + c]
+    pxx = ti.cast(src16[c], ti.f32) * p_inv
+    pyy = ti.cast(src16[total + c], ti.f32) * p_inv
+    pzz = ti.cast(src16[2 * total + c], ti.f32) * p_inv
+    pxy = ti.cast(src16[3 * total + c], ti.f32) * p_inv
+    pxz = ti.cast(src16[4 * total + c], ti.f32) * p_inv
+    pyz = ti.cast(src16[5 * total + c], ti.f32) * p_inv
     return r, vx, vy, vz, pxx, pyy, pzz, pxy, pxz, pyz
 
 
@@ -160,17 +161,17 @@ def _collide_store(
     vx = ux + 0.5 * gx
     vy = uy + 0.5 * gy
     vz = uz + 0.5 * gz
-    c4, c6 = 4 * c, 6 * c
-    dst32[c4] = r
-    dst32[c4 + 1] = vx
-    dst32[c4 + 2] = vy
-    dst32[c4 + 3] = vz
-    dst16[c6] = ti.cast((axx - r * vx * vx) * p_scale, p_dtype)
-    dst16[c6 + 1] = ti.cast((ayy - r * vy * vy) * p_scale, p_dtype)
-    dst16[c6 + 2] = ti.cast((azz - r * vz * vz) * p_scale, p_dtype)
-    dst16[c6 + 3] = ti.cast((axy - r * vx * vy) * p_scale, p_dtype)
-    dst16[c6 + 4] = ti.cast((axz - r * vx * vz) * p_scale, p_dtype)
-    dst16[c6 + 5] = ti.cast((ayz - r * vy * vz) * p_scale, p_dtype)
+    total = dst32.shape[0] // 4
+    dst32[c] = r
+    dst32[total + c] = vx
+    dst32[2 * total + c] = vy
+    dst32[3 * total + c] = vz
+    dst16[c] = ti.cast((axx - r * vx * vx) * p_scale, p_dtype)
+    dst16[total + c] = ti.cast((ayy - r * vy * vy) * p_scale, p_dtype)
+    dst16[2 * total + c] = ti.cast((azz - r * vz * vz) * p_scale, p_dtype)
+    dst16[3 * total + c] = ti.cast((axy - r * vx * vy) * p_scale, p_dtype)
+    dst16[4 * total + c] = ti.cast((axz - r * vx * vz) * p_scale, p_dtype)
+    dst16[5 * total + c] = ti.cast((ayz - r * vy * vz) * p_scale, p_dtype)
 
 
 @ti.func
@@ -421,13 +422,14 @@ def fill_uniform(
     p_dtype: ti.template(),
 ):
     """Every cell at ρ = 1, velocity = the far-field velocity of its simulation, P = 0."""
-    for c in range(dst32.shape[0] // 4):
+    total = dst32.shape[0] // 4
+    for c in range(total):
         b = c // cells
-        dst32[4 * c] = 1.0
+        dst32[c] = 1.0
         for k in ti.static(range(3)):
-            dst32[4 * c + 1 + k] = params[b, 3 + k]
+            dst32[(1 + k) * total + c] = params[b, 3 + k]
         for k in ti.static(range(6)):
-            dst16[6 * c + k] = ti.cast(0.0, p_dtype)
+            dst16[k * total + c] = ti.cast(0.0, p_dtype)
 
 
 @ti.kernel
@@ -439,12 +441,13 @@ def health(src32: ti.types.ndarray(), out: ti.types.ndarray(), cells: ti.i32):
         out[b, 1] = -1e30
         out[b, 2] = 0.0
         out[b, 3] = 0.0
-    for c in range(src32.shape[0] // 4):
+    total = src32.shape[0] // 4
+    for c in range(total):
         b = c // cells
-        r = src32[4 * c]
-        vx = src32[4 * c + 1]
-        vy = src32[4 * c + 2]
-        vz = src32[4 * c + 3]
+        r = src32[c]
+        vx = src32[total + c]
+        vy = src32[2 * total + c]
+        vz = src32[3 * total + c]
         v2 = vx * vx + vy * vy + vz * vz
         if not (r == r and v2 == v2) or ti.abs(r) > 1e30 or v2 > 1e30:
             ti.atomic_add(out[b, 3], 1.0)

@@ -1,0 +1,255 @@
+"""The CPU simulation kernels in C (``lbm.c``, ``cut.c``), built on first use and cached.
+
+Same physics and the same storage layout as the Taichi kernels of :mod:`shared.sim.kernels`
+(see :mod:`shared.sim.kernels.stream` for the arrays); the C versions exist because Taichi's
+CPU backend leaves the vector units idle in the stream–collide loop, and because a Taichi
+launch from Python costs tens of microseconds, several times per step. Arrays are numpy,
+C-contiguous, and passed by pointer; every function here checks dtypes and sizes first.
+"""
+
+from __future__ import annotations
+
+import ctypes
+from pathlib import Path
+
+import numpy as np
+
+from shared.errors import ConfigurationError
+from shared.native import NativeLibrary
+from shared.sim.lattice import VELOCITIES
+
+SOURCE_DIR = Path(__file__).resolve().parent
+"""Where the C sources live."""
+
+COMPILE_FLAGS: tuple[str, ...] = (
+    # No finite-math flags: the health kernel must see NaN and infinity as they are.
+    "-fno-trapping-math",
+    "-fno-math-errno",
+    "-ffp-contract=fast",
+)
+"""gcc flags of the simulation library, beyond :data:`shared.native.BASE_FLAGS`."""
+
+_ptr, _i32, _f32 = ctypes.c_void_p, ctypes.c_int, ctypes.c_float
+
+
+def _declare(lib: ctypes.CDLL) -> None:
+    for sfx in ("f16", "f32"):
+        fn = getattr(lib, f"samara_lbm_stream_{sfx}")
+        fn.argtypes = [_i32, _i32, _ptr, _ptr, _ptr, _ptr, _ptr, _f32, _f32, _f32, _i32, _i32]
+        fn.restype = _i32
+        fn = getattr(lib, f"samara_lbm_walls_{sfx}")
+        fn.argtypes = [_i32, _i32, _ptr, _ptr, _ptr, _ptr, _ptr, _i32, _ptr, _ptr, _ptr]
+        fn.argtypes += [_f32, _f32, _f32, _i32, _i32, _ptr]
+        fn.restype = _i32
+    lib.samara_lbm_health.argtypes = [_i32, _i32, _ptr, _ptr]
+    lib.samara_lbm_velocity.argtypes = [_i32, _ptr]
+    lib.samara_cut_links.argtypes = [_i32, _i32, _ptr, _ptr, _ptr, _ptr, _ptr, _i32, _ptr]
+    lib.samara_cut_links.argtypes += [_ptr, _ptr, _i32, _ptr, _ptr, _ptr, _ptr, _i32]
+    lib.samara_cut_slots.argtypes = [_i32, _i32, _ptr, _ptr, _ptr, _ptr, _i32, _i32, _ptr]
+    lib.samara_cut_slots.argtypes += [_ptr, _ptr, _ptr]
+    # The C velocity table must be the Python one: cut masks index it bit by bit.
+    out = np.zeros(3, np.int32)
+    for i, c in enumerate(VELOCITIES):
+        lib.samara_lbm_velocity(i, out.ctypes.data)
+        if tuple(int(v) for v in out) != c:
+            raise ConfigurationError(f"native velocity {i} is {tuple(out)}, expected {c}")
+
+
+LIBRARY = NativeLibrary(
+    "sim", SOURCE_DIR, ("lbm.c", "cut.c"), ("kernels.h", "lbm_body.h"), COMPILE_FLAGS, _declare
+)
+"""The simulation kernel library."""
+
+
+def available() -> bool:
+    """Whether the kernels can be built and loaded here."""
+    return LIBRARY.available()
+
+
+def _p(a: np.ndarray, dtype: type, size: int | None = None) -> int:
+    """Pointer of a contiguous array of this dtype (and size), else a ConfigurationError."""
+    if a.dtype != dtype or not a.flags.c_contiguous or (size is not None and a.size < size):
+        raise ConfigurationError(
+            f"native kernel argument: need contiguous {np.dtype(dtype).name}"
+            + (f" of at least {size} values" if size is not None else "")
+            + f", got {a.dtype.name} {a.shape}"
+        )
+    return int(a.ctypes.data)
+
+
+def _ok(status: int, what: str) -> None:
+    if status != 0:
+        raise MemoryError(f"native {what} kernel could not allocate its work buffers")
+
+
+class LatticeArgs:
+    """The fixed arguments of one lattice (sizes, relaxation, storage) for the C calls."""
+
+    def __init__(
+        self,
+        batch: int,
+        n: int,
+        tau: float,
+        smag: float,
+        p_scale: float,
+        half: bool,
+        periodic: bool,
+        threads: int | None,
+    ) -> None:
+        self.batch, self.n, self.tau, self.smag, self.p_scale = batch, n, tau, smag, p_scale
+        self.p_dtype: type = np.float16 if half else np.float32
+        self.periodic, self.threads = int(periodic), int(threads or 0)
+        self.total = batch * n**3
+        lib = LIBRARY.load()
+        sfx = "f16" if half else "f32"
+        self._stream = getattr(lib, f"samara_lbm_stream_{sfx}")
+        self._walls = getattr(lib, f"samara_lbm_walls_{sfx}")
+        self._health = lib.samara_lbm_health
+
+    def stream(
+        self,
+        src32: np.ndarray,
+        src16: np.ndarray,
+        dst32: np.ndarray,
+        dst16: np.ndarray,
+        params: np.ndarray,
+    ) -> None:
+        """Stream–collide every cell, walls ignored (then :meth:`walls` for the cut cells)."""
+        t, pd = self.total, self.p_dtype
+        status = self._stream(
+            self.batch,
+            self.n,
+            _p(src32, np.float32, 4 * t),
+            _p(src16, pd, 6 * t),
+            _p(dst32, np.float32, 4 * t),
+            _p(dst16, pd, 6 * t),
+            _p(params, np.float32, 12 * self.batch),
+            self.tau,
+            self.smag,
+            self.p_scale,
+            self.periodic,
+            self.threads,
+        )
+        _ok(status, "stream")
+
+    def walls(
+        self,
+        src32: np.ndarray,
+        src16: np.ndarray,
+        dst32: np.ndarray,
+        dst16: np.ndarray,
+        params: np.ndarray,
+        n_slots: int,
+        slot_cell: np.ndarray,
+        slot_mask: np.ndarray,
+        slot_q: np.ndarray,
+        wall_load: np.ndarray,
+    ) -> None:
+        """Redo the ``n_slots`` cut cells with bounce-back; add their load to ``wall_load``."""
+        t, pd = self.total, self.p_dtype
+        status = self._walls(
+            self.batch,
+            self.n,
+            _p(src32, np.float32, 4 * t),
+            _p(src16, pd, 6 * t),
+            _p(dst32, np.float32, 4 * t),
+            _p(dst16, pd, 6 * t),
+            _p(params, np.float32, 12 * self.batch),
+            n_slots,
+            _p(slot_cell, np.int32, 4 * n_slots),
+            _p(slot_mask, np.int32, n_slots),
+            _p(slot_q, np.float32, 27 * n_slots),
+            self.tau,
+            self.smag,
+            self.p_scale,
+            self.periodic,
+            self.threads,
+            _p(wall_load, np.float64, 6 * self.batch),
+        )
+        _ok(status, "wall")
+
+    def health(self, m32: np.ndarray, out: np.ndarray) -> None:
+        """out (B, 4) float64: min ρ, max ρ, max |v|², count of non-finite cells."""
+        self._health(
+            self.batch,
+            self.n**3,
+            _p(m32, np.float32, 4 * self.total),
+            _p(out, np.float64, 4 * self.batch),
+        )
+
+
+def cut_links(
+    n: int,
+    verts_body: np.ndarray,
+    vert_batch: np.ndarray,
+    rot: np.ndarray,
+    params: np.ndarray,
+    verts_grid: np.ndarray,
+    faces: np.ndarray,
+    face_batch: np.ndarray,
+    lines: np.ndarray,
+    link_cell: np.ndarray,
+    link_dir: np.ndarray,
+    link_q: np.ndarray,
+    threads: int | None,
+) -> int:
+    """Place the vertices and find every cut link; returns the number found (written only
+    up to the capacity ``len(link_dir)``: a larger count means grow and call again)."""
+    lib = LIBRARY.load()
+    found = ctypes.c_int(0)
+    cap = len(link_dir)
+    status = lib.samara_cut_links(
+        n,
+        len(verts_body),
+        _p(verts_body, np.float32),
+        _p(vert_batch, np.int32),
+        _p(rot, np.float32),
+        _p(params, np.float32),
+        _p(verts_grid, np.float32, verts_body.size),
+        len(faces),
+        _p(faces, np.int32),
+        _p(face_batch, np.int32),
+        _p(lines, np.int32, 13 * 7),
+        cap,
+        _p(link_cell, np.int32, 4 * cap),
+        _p(link_dir, np.int32),
+        _p(link_q, np.float32, cap),
+        ctypes.byref(found),
+        int(threads or 0),
+    )
+    _ok(status, "cut-link")
+    return int(found.value)
+
+
+def cut_slots(
+    n: int,
+    n_links: int,
+    link_cell: np.ndarray,
+    link_dir: np.ndarray,
+    link_q: np.ndarray,
+    slot: np.ndarray,
+    prev_slots: int,
+    slot_cell: np.ndarray,
+    slot_mask: np.ndarray,
+    slot_q: np.ndarray,
+) -> int:
+    """Release the previous ``prev_slots`` cut cells and claim this step's; returns the
+    number of slots needed (a count above the capacity ``len(slot_mask)`` means grow)."""
+    lib = LIBRARY.load()
+    used = ctypes.c_int(0)
+    cap = len(slot_mask)
+    lib.samara_cut_slots(
+        n,
+        n_links,
+        _p(link_cell, np.int32, 4 * n_links),
+        _p(link_dir, np.int32, n_links),
+        _p(link_q, np.float32, n_links),
+        _p(slot, np.int32),
+        prev_slots,
+        cap,
+        _p(slot_cell, np.int32, 4 * cap),
+        _p(slot_mask, np.int32),
+        _p(slot_q, np.float32, 27 * cap),
+        ctypes.byref(used),
+    )
+    return int(used.value)

@@ -1,0 +1,203 @@
+/* Moment-encoded D3Q27 stream–collide for CPUs: the same physics as the Taichi kernels
+ * (shared/sim/kernels/stream.py), written so that gcc vectorises it along z.
+ *
+ * Why C: Taichi's CPU backend runs one cell per lane-less loop iteration, so the hot loop
+ * never uses the vector units; here the z loop runs 16 cells per AVX-512 instruction.
+ *
+ * Storage (structure of arrays, N = B·n³ cells, flat cell c = ((b·n + x)·n + y)·n + z):
+ *   m32[k·N + c], k = 0..3: ρ, v*x, v*y, v*z (float32)
+ *   m16[k·N + c], k = 0..5: P_xx, P_yy, P_zz, P_xy, P_xz, P_yz times p_scale
+ *                           (_Float16 for mixed16 storage, float for float32 storage)
+ * params (B, 12) float: frame acceleration a (3), far-field velocity (3), ω (3), centre (3).
+ *
+ * Streaming pulls f_i(x) from x − c_i, rebuilt from that cell's moments; pulls from outside
+ * the domain take the far-field equilibrium (or wrap, when periodic). Each thread keeps the
+ * 3 × 3 neighbour rows of its current row in a small buffer, converted to float once and
+ * padded with a ghost cell at each end, so the z loop has no branches.
+ */
+#include <math.h>
+#include <immintrin.h>
+#include <omp.h>
+#include <stdint.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "kernels.h"
+
+#define NC 11 /* buffered per cell: ρ, vx, vy, vz, |v|², pxx, pyy, pzz, pxy, pxz, pyz */
+
+/* The 27 velocities in the order of shared/sim/lattice.py: by |c|₁, then lexicographic. */
+static const int VEL[27][3] = {
+    {0, 0, 0},
+    {-1, 0, 0}, {0, -1, 0}, {0, 0, -1}, {0, 0, 1}, {0, 1, 0}, {1, 0, 0},
+    {-1, -1, 0}, {-1, 0, -1}, {-1, 0, 1}, {-1, 1, 0}, {0, -1, -1}, {0, -1, 1},
+    {0, 1, -1}, {0, 1, 1}, {1, -1, 0}, {1, 0, -1}, {1, 0, 1}, {1, 1, 0},
+    {-1, -1, -1}, {-1, -1, 1}, {-1, 1, -1}, {-1, 1, 1},
+    {1, -1, -1}, {1, -1, 1}, {1, 1, -1}, {1, 1, 1},
+};
+
+int samara_lbm_velocity(int i, int *out) {
+    if (i < 0 || i >= 27) return 1;
+    for (int a = 0; a < 3; a++) out[a] = VEL[i][a];
+    return 0;
+}
+
+static inline float weight_of(int cx, int cy, int cz) {
+    int s = abs(cx) + abs(cy) + abs(cz);
+    return s == 0 ? 8.0f / 27.0f : s == 1 ? 2.0f / 27.0f : s == 2 ? 1.0f / 54.0f : 1.0f / 216.0f;
+}
+
+/* c·(x, y, z) without multiplying by zero (0·x cannot be folded away under IEEE rules). */
+static inline float dot_c(int cx, int cy, int cz, float x, float y, float z) {
+    float r = 0.0f;
+    if (cx) r += cx > 0 ? x : -x;
+    if (cy) r += cy > 0 ? y : -y;
+    if (cz) r += cz > 0 ? z : -z;
+    return r;
+}
+
+/* f_i from a cell's moments: third-order Hermite equilibrium plus 4.5 w_i H2(c_i):P. */
+static inline float rebuild(int cx, int cy, int cz, float r, float vx, float vy, float vz,
+                            float v2, float pxx, float pyy, float pzz, float pxy, float pxz,
+                            float pyz) {
+    float e = dot_c(cx, cy, cz, vx, vy, vz);
+    float poly = 1.0f + e * (3.0f + e * (4.5f + 4.5f * e)) - v2 * (1.5f + 4.5f * e);
+    float hp = 4.5f * ((float)(cx * cx) - 1.0f / 3.0f) * pxx +
+               4.5f * ((float)(cy * cy) - 1.0f / 3.0f) * pyy +
+               4.5f * ((float)(cz * cz) - 1.0f / 3.0f) * pzz;
+    if (cx && cy) hp += 9.0f * (float)(cx * cy) * pxy;
+    if (cx && cz) hp += 9.0f * (float)(cx * cz) * pxz;
+    if (cy && cz) hp += 9.0f * (float)(cy * cz) * pyz;
+    return weight_of(cx, cy, cz) * (r * poly + hp);
+}
+
+/* m += f_i's share of the ten raw moments (ρ, j, Π_xx, Π_yy, Π_zz, Π_xy, Π_xz, Π_yz). */
+static inline void accumulate(int cx, int cy, int cz, float f, float *m) {
+    m[0] += f;
+    if (cx) { m[1] += cx > 0 ? f : -f; m[4] += f; }
+    if (cy) { m[2] += cy > 0 ? f : -f; m[5] += f; }
+    if (cz) { m[3] += cz > 0 ? f : -f; m[6] += f; }
+    if (cx && cy) m[7] += cx * cy > 0 ? f : -f;
+    if (cx && cz) m[8] += cx * cz > 0 ? f : -f;
+    if (cy && cz) m[9] += cy * cz > 0 ? f : -f;
+}
+
+/* accumulate() of f_c and f_−c at once, given s = f_c + f_−c and d = f_c − f_−c. */
+static inline void accumulate_pair(int cx, int cy, int cz, float s, float d, float *m) {
+    m[0] += s;
+    if (cx) { m[1] += cx > 0 ? d : -d; m[4] += s; }
+    if (cy) { m[2] += cy > 0 ? d : -d; m[5] += s; }
+    if (cz) { m[3] += cz > 0 ? d : -d; m[6] += s; }
+    if (cx && cy) m[7] += cx * cy > 0 ? s : -s;
+    if (cx && cz) m[8] += cx * cz > 0 ? s : -s;
+    if (cy && cz) m[9] += cy * cz > 0 ? s : -s;
+}
+
+/* Regularised collision with Guo forcing of body acceleration g and a Smagorinsky τ;
+ * out: ρ, v*x, v*y, v*z, then P (unscaled). Same formulas as _collide_store in Taichi. */
+static inline void collide(const float *m, float gx, float gy, float gz, float tau, float smag,
+                           float *out) {
+    float r = m[0], inv = 1.0f / r;
+    float fx = r * gx, fy = r * gy, fz = r * gz;
+    float ux = (m[1] + 0.5f * fx) * inv, uy = (m[2] + 0.5f * fy) * inv;
+    float uz = (m[3] + 0.5f * fz) * inv;
+    float third = r / 3.0f;
+    float nxx = m[4] - third - r * ux * ux + ux * fx;
+    float nyy = m[5] - third - r * uy * uy + uy * fy;
+    float nzz = m[6] - third - r * uz * uz + uz * fz;
+    float nxy = m[7] - r * ux * uy + 0.5f * (ux * fy + uy * fx);
+    float nxz = m[8] - r * ux * uz + 0.5f * (ux * fz + uz * fx);
+    float nyz = m[9] - r * uy * uz + 0.5f * (uy * fz + uz * fy);
+    float norm = sqrtf(nxx * nxx + nyy * nyy + nzz * nzz +
+                       2.0f * (nxy * nxy + nxz * nxz + nyz * nyz));
+    float tau_eff = 0.5f * (tau + sqrtf(tau * tau + 25.455844f * smag * norm * inv));
+    float omega = 1.0f - 1.0f / tau_eff, kforce = 1.0f - 0.5f / tau_eff;
+    float sxy = ux * fy + uy * fx, sxz = ux * fz + uz * fx, syz = uy * fz + uz * fy;
+    float axx = r * ux * ux + omega * (nxx - ux * fx) + kforce * 2.0f * ux * fx;
+    float ayy = r * uy * uy + omega * (nyy - uy * fy) + kforce * 2.0f * uy * fy;
+    float azz = r * uz * uz + omega * (nzz - uz * fz) + kforce * 2.0f * uz * fz;
+    float axy = r * ux * uy + omega * (nxy - 0.5f * sxy) + kforce * sxy;
+    float axz = r * ux * uz + omega * (nxz - 0.5f * sxz) + kforce * sxz;
+    float ayz = r * uy * uz + omega * (nyz - 0.5f * syz) + kforce * syz;
+    float vx = ux + 0.5f * gx, vy = uy + 0.5f * gy, vz = uz + 0.5f * gz;
+    out[0] = r;
+    out[1] = vx;
+    out[2] = vy;
+    out[3] = vz;
+    out[4] = axx - r * vx * vx;
+    out[5] = ayy - r * vy * vy;
+    out[6] = azz - r * vz * vz;
+    out[7] = axy - r * vx * vy;
+    out[8] = axz - r * vx * vz;
+    out[9] = ayz - r * vy * vz;
+}
+
+/* Rows of second-order moments between storage and float, scaled: d = s · scale. gcc 12
+ * does not vectorise _Float16 conversions without AVX512-FP16, so those use F16C/AVX-512
+ * intrinsics (round to nearest even, as the C cast does). */
+static inline void widen_f16(const _Float16 *s, float *d, int n, float scale) {
+    int z = 0;
+#if defined(__AVX512F__)
+    const __m512 k = _mm512_set1_ps(scale);
+    for (; z + 16 <= n; z += 16)
+        _mm512_storeu_ps(d + z, _mm512_mul_ps(_mm512_cvtph_ps(_mm256_loadu_si256((const __m256i *)(s + z))), k));
+#endif
+    for (; z < n; z++) d[z] = (float)s[z] * scale;
+}
+
+static inline void narrow_f16(const float *s, _Float16 *d, int n, float scale) {
+    int z = 0;
+#if defined(__AVX512F__)
+    const __m512 k = _mm512_set1_ps(scale);
+    for (; z + 16 <= n; z += 16)
+        _mm256_storeu_si256((__m256i *)(d + z),
+                            _mm512_cvtps_ph(_mm512_mul_ps(_mm512_loadu_ps(s + z), k),
+                                            _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC));
+#endif
+    for (; z < n; z++) d[z] = (_Float16)(s[z] * scale);
+}
+
+static inline void widen_f32(const float *s, float *d, int n, float scale) {
+    for (int z = 0; z < n; z++) d[z] = s[z] * scale;
+}
+
+static inline void narrow_f32(const float *s, float *d, int n, float scale) {
+    for (int z = 0; z < n; z++) d[z] = s[z] * scale;
+}
+
+/* The two element types of the second-order moments generate two copies of each kernel. */
+#define PTYPE _Float16
+#define SFX f16
+#include "lbm_body.h"
+#undef PTYPE
+#undef SFX
+
+#define PTYPE float
+#define SFX f32
+#include "lbm_body.h"
+#undef PTYPE
+#undef SFX
+
+int samara_lbm_health(int nb, int cells, const float *m32, double *out) {
+    size_t total = (size_t)nb * (size_t)cells;
+    for (int b = 0; b < nb; b++) {
+        double lo = 1e30, hi = -1e30, v2max = 0.0, bad = 0.0;
+        const float *r = m32 + (size_t)b * cells;
+        const float *vx = r + total, *vy = r + 2 * total, *vz = r + 3 * total;
+        for (int c = 0; c < cells; c++) {
+            float v2 = vx[c] * vx[c] + vy[c] * vy[c] + vz[c] * vz[c];
+            if (!(r[c] == r[c] && v2 == v2) || fabsf(r[c]) > 1e30f || v2 > 1e30f) {
+                bad += 1.0;
+                continue;
+            }
+            if (r[c] < lo) lo = r[c];
+            if (r[c] > hi) hi = r[c];
+            if (v2 > v2max) v2max = v2;
+        }
+        out[4 * b] = lo;
+        out[4 * b + 1] = hi;
+        out[4 * b + 2] = v2max;
+        out[4 * b + 3] = bad;
+    }
+    return 0;
+}
