@@ -47,12 +47,13 @@ class WorkerContext:
     _beat: threading.Thread | None = field(default=None, repr=False)
 
     def warm_up(self, *, taichi: bool) -> None:
-        """Initialise Taichi once for this process (``taichi``), make the Exp* cache and load
-        the built-in library, so that the first job pays none of it."""
+        """Ready the simulator once for this process (``taichi``: the native CPU kernels
+        built and loaded, or Taichi initialised where they cannot run), make the Exp* cache
+        and load the built-in library, so that the first job pays none of it."""
         if taichi:
-            from shared.sim.runtime import ensure_taichi
+            from shared.sim.simulator import select_kernels
 
-            self.arch = ensure_taichi(self.arch, self.settings.cpu_threads)  # type: ignore[arg-type]
+            self.arch, _kernels = select_kernels(self.arch, "auto", self.settings.cpu_threads)
         from shared.shapes.library import BUILTIN_NAME, load_library
         from shared.shapes.seed import ShapeCache
 

@@ -6,7 +6,7 @@ import math
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import typer
@@ -15,6 +15,9 @@ from services.cli.apps import app, bench_app, study_app
 from services.cli.output import command_errors, emit, settings
 from shared.errors import InvalidInput
 from shared.schemas import WeightMode
+
+if TYPE_CHECKING:
+    from shared.sim.fluid import Kernels
 
 
 def parse_vector(text: str | None, option: str) -> tuple[float, float, float]:
@@ -97,6 +100,7 @@ def simulate_command(
     vtk: Path | None = typer.Option(None, "--vtk", help="write flow frames (.vti + .png) here"),
     every: int = typer.Option(500, "--every", help="steps between flow frames"),
     arch: str = typer.Option("cpu", "--arch", help="cpu, cuda or auto"),
+    kernels: str = typer.Option("auto", "--kernels", help="auto, native (C, CPU) or taichi"),
     as_json: bool = typer.Option(False, "--json", help="print one JSON object"),
 ) -> None:
     """Simulate one flight of a seed and write its trajectory."""
@@ -122,13 +126,16 @@ def simulate_command(
         if every < 1:
             raise InvalidInput(f"--every must be at least 1, got {every}")
         seed_mesh, nut, source = _seed_shape(library, weights, mode, mesh)
-        options = RunOptions(threads=cfg.cpu_threads)
+        chosen = _kernels(kernels)
+        options = RunOptions(threads=cfg.cpu_threads, kernels=chosen)
         writer = None
         if vtk is not None:
             from shared.sim.flow_output import FlowWriter
 
             writer = FlowWriter(vtk, spec.dx)
-            options = RunOptions(threads=cfg.cpu_threads, flow_every=every, on_flow=writer)
+            options = RunOptions(
+                threads=cfg.cpu_threads, kernels=chosen, flow_every=every, on_flow=writer
+            )
         with step_progress("simulate") as report:
             traj = simulate(seed_mesh, nut, initial, spec, progress=report, options=options)
         traj.save_npz(out)
@@ -178,6 +185,12 @@ def plot_trajectory(traj: Any, path: Path) -> None:
     plt.close(fig)
 
 
+def _kernels(name: str) -> Kernels:
+    if name not in ("auto", "native", "taichi"):
+        raise InvalidInput(f"--kernels must be auto, native or taichi, got {name!r}")
+    return name  # type: ignore[return-value]
+
+
 @bench_app.command("lbm")
 def bench_lbm_command(
     grid: int = typer.Option(41, "--grid", help="lattice edge in cells"),
@@ -186,6 +199,7 @@ def bench_lbm_command(
     repeats: int = typer.Option(3, "--repeats", help="runs; the median is reported"),
     arch: str = typer.Option("cpu", "--arch", help="cpu, cuda or auto"),
     mesh: Path | None = typer.Option(None, "--mesh", help="fly this mesh instead"),
+    kernels: str = typer.Option("auto", "--kernels", help="auto, native (C, CPU) or taichi"),
     as_json: bool = typer.Option(False, "--json", help="print one JSON object"),
 ) -> None:
     """The full coupled step (lattice + cut cells + rigid body): MLUPS and ms per step."""
@@ -207,7 +221,9 @@ def bench_lbm_command(
             from shared.shapes.mesh_io import load_mesh
 
             seed_mesh = load_mesh(mesh)
-        result = bench_lbm(grid, steps, batch, repeats, arch, settings().cpu_threads, seed_mesh)
+        result = bench_lbm(
+            grid, steps, batch, repeats, arch, settings().cpu_threads, seed_mesh, _kernels(kernels)
+        )
         emit(result, as_json)
 
 

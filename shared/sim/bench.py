@@ -10,6 +10,7 @@ import numpy as np
 
 from shared.schemas import InitialCondition, SimulationSpec
 from shared.shapes.mesh import TriangleMesh
+from shared.sim.fluid import Kernels
 from shared.sim.lattice import StorageLayout
 
 
@@ -34,6 +35,7 @@ def bench_lbm(
     arch: str = "cpu",
     threads: int | None = None,
     mesh: TriangleMesh | None = None,
+    kernels: Kernels = "auto",
 ) -> dict[str, object]:
     """Median timing of ``repeats`` runs of ``steps`` coupled steps of ``batch`` seeds.
 
@@ -41,10 +43,16 @@ def bench_lbm(
     ``mlups_cpu`` divides by process CPU time per thread instead, an estimate of the quiet
     machine's figure when other processes compete for the cores.
     """
-    from shared.sim.runtime import ensure_taichi
-    from shared.sim.simulator import DEFAULT_STORAGE, FlightItem, simulate_batch
+    from shared.sim.simulator import (
+        DEFAULT_STORAGE,
+        FlightItem,
+        RunOptions,
+        select_kernels,
+        simulate_batch,
+    )
 
-    used = ensure_taichi(arch, threads)  # type: ignore[arg-type]
+    used, chosen = select_kernels(arch, kernels, threads)
+    options = RunOptions(threads=threads, kernels=chosen)
     if mesh is None:
         mesh, nut, name = bench_mesh()
     else:
@@ -53,12 +61,12 @@ def bench_lbm(
         FlightItem(mesh, nut, InitialCondition(euler=(0.0, 0.01 * b, 0.0))) for b in range(batch)
     ]
     warm = SimulationSpec(grid=grid, steps=5, record_every=5, arch=arch)
-    simulate_batch(items, warm)  # compile the kernels outside the timing
+    simulate_batch(items, warm, options=options)  # compile the kernels outside the timing
     spec = SimulationSpec(grid=grid, steps=steps, record_every=max(1, steps // 10), arch=arch)
     walls, cpus = [], []
     for _ in range(repeats):
         w0, c0 = time.perf_counter(), time.process_time()
-        simulate_batch(items, spec)
+        simulate_batch(items, spec, options=options)
         walls.append(time.perf_counter() - w0)
         cpus.append(time.process_time() - c0)
     wall, cpu = statistics.median(walls), statistics.median(cpus)
@@ -75,6 +83,7 @@ def bench_lbm(
         "bytes_per_cell": StorageLayout(DEFAULT_STORAGE).bytes_per_cell,
         "storage": DEFAULT_STORAGE,
         "arch": used,
+        "kernels": chosen,
         "threads": n_threads,
         "mesh": name,
         "faces": int(mesh.n_faces),

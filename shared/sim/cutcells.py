@@ -270,7 +270,7 @@ def make_cut_cells(
 ) -> CutCells | NativeCutCells:
     """Cut cells for the given (resolved) kernels; ``args`` as for :class:`CutCells`."""
     if kernels == "native":
-        return NativeCutCells(*args, threads=threads)
+        return NativeCutCells(*args, threads=threads)  # type: ignore[misc]
     return CutCells(*args)
 
 

@@ -50,6 +50,8 @@ class Fluid(ABC):
         self.layout = StorageLayout(storage)
         self.p_scale = P_SCALE if storage == "mixed16" else 1.0
         self.shape = (self.batch, self.n, self.n, self.n)
+        self.params: Any = None
+        """The parameter block as the kernels read it (a Taichi ndarray or numpy)."""
         self.cells = self.n**3
         self.total = self.batch * self.cells
         self._host_params = np.zeros((self.batch, PARAMS_WIDTH), np.float32)
@@ -112,7 +114,7 @@ class Fluid(ABC):
             [np.asarray(rho, np.float32)[..., None], np.asarray(velocity, np.float32)], axis=-1
         )
         p = np.zeros((*m.shape[:-1], 6), np.float32) if second is None else second
-        scaled = (np.asarray(p, np.float32) * self.p_scale).astype(self._p_numpy)
+        scaled: np.ndarray = (np.asarray(p, np.float32) * self.p_scale).astype(self._p_numpy)
         self._write(
             np.ascontiguousarray(np.moveaxis(m, -1, 0).reshape(-1)),
             np.ascontiguousarray(np.moveaxis(scaled, -1, 0).reshape(-1)),
@@ -221,7 +223,7 @@ class NativeFluid(Fluid):
             threads,
         )
         self._m32 = [np.zeros(4 * self.total, np.float32) for _ in range(2)]
-        self._m16 = [np.zeros(6 * self.total, self._p_numpy) for _ in range(2)]
+        self._m16: list[np.ndarray] = [np.zeros(6 * self.total, self._p_numpy) for _ in range(2)]
         self.params = self._host_params
         self.wall_load = np.zeros((self.batch, 6), np.float64)
         self._health = np.zeros((self.batch, 4), np.float64)

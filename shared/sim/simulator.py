@@ -110,16 +110,22 @@ def simulate_batch(
     flights = [FlightItem(*it) for it in items]
     if not flights:
         return []
+    _arch, kernels = select_kernels(spec.arch, opts.kernels, opts.threads)
+    run = _BatchRun(flights, spec, opts, kernels)
+    return run.run(progress)
+
+
+def select_kernels(
+    arch: str, kernels: Kernels, threads: int | None
+) -> tuple[str, Literal["native", "taichi"]]:
+    """(arch in use, kernels) for a request; Taichi is initialised only if it will run."""
     from shared.sim.fluid import resolve_kernels
     from shared.sim.runtime import ensure_taichi
 
-    arch: str = spec.arch
-    kernels = resolve_kernels(opts.kernels, arch) if arch == "cpu" else "taichi"
-    if kernels == "taichi":  # the native CPU path never needs Taichi
-        arch = ensure_taichi(spec.arch, opts.threads)
-        kernels = resolve_kernels(opts.kernels, arch)
-    run = _BatchRun(flights, spec, opts, kernels)
-    return run.run(progress)
+    if arch == "cpu" and resolve_kernels(kernels, "cpu") == "native":
+        return "cpu", "native"  # the native CPU path never needs Taichi
+    used = ensure_taichi(arch, threads)  # type: ignore[arg-type]
+    return used, resolve_kernels(kernels, used)
 
 
 class _BatchRun:

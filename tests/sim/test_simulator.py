@@ -8,7 +8,9 @@ import pytest
 from shared.errors import InvalidInput, SimulationDiverged
 from shared.schemas import InitialCondition, SimulationSpec
 from shared.sim import simulate, simulate_batch
+from shared.sim.simulator import RunOptions
 from shared.sim.testing import flat_disk, flat_plate, single_wing
+from shared.sim.trajectory import Trajectory
 
 
 def test_seed_at_rest_without_gravity_stays_put(taichi_cpu: str) -> None:
@@ -126,3 +128,29 @@ def test_identical_runs_are_identical_and_batch_matches_single(taichi_cpu: str) 
     assert not isinstance(together, SimulationDiverged)
     np.testing.assert_allclose(together.position, first.position, rtol=1e-6, atol=1e-12)
     assert batch[0].diagnostics["batch"] == 2.0  # type: ignore[union-attr]
+
+
+def _fly(kernels: str, threads: int | None = None) -> Trajectory:
+    spec = SimulationSpec(grid=20, steps=60, record_every=10)
+    alpha = InitialCondition(euler=(0.3, 0.2, 0.1), velocity=(0.3, 0.0, -0.5))
+    options = RunOptions(kernels=kernels, threads=threads)  # type: ignore[arg-type]
+    return simulate(single_wing(2.5), np.zeros(3), alpha, spec, options=options)
+
+
+def test_native_and_taichi_kernels_fly_the_same_seed(taichi_cpu: str) -> None:
+    """The two implementations of one scheme agree to float32 rounding over 60 steps."""
+    native, taichi = _fly("native"), _fly("taichi")
+    scale = np.abs(taichi.velocity).max()
+    np.testing.assert_allclose(native.velocity, taichi.velocity, rtol=0, atol=1e-5 * scale)
+    spin = np.abs(taichi.angular_velocity).max()
+    assert spin > 0.01  # the wing has turned: the wall terms are exercised
+    np.testing.assert_allclose(
+        native.angular_velocity, taichi.angular_velocity, rtol=0, atol=1e-4 * spin
+    )
+    assert native.diagnostics["mean_cut_links"] == taichi.diagnostics["mean_cut_links"]
+
+
+def test_native_kernels_give_the_same_flight_on_any_thread_count() -> None:
+    one, two = _fly("native", threads=1), _fly("native", threads=2)
+    np.testing.assert_array_equal(one.position, two.position)
+    np.testing.assert_array_equal(one.angular_velocity, two.angular_velocity)

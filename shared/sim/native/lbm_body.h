@@ -56,7 +56,7 @@ int NAME(samara_lbm_stream)(int nb, int n, const float *src32, const PTYPE *src1
     const size_t total = (size_t)nb * n * n * n;
     /* The z loop runs over whole vectors: npad lanes, the ones past n computed on far-field
      * padding and dropped; a scalar remainder loop would cost as much as a vector pass. */
-    const int npad = (n + 15) & ~15, w = npad + 2, units = nb * n;
+    const int npad = (n + LANES - 1) / LANES * LANES, w = npad + 2, units = nb * n;
     const size_t row_floats = (size_t)NC * w;
     const float p_inv = 1.0f / p_scale;
     int status = 0;
@@ -89,8 +89,12 @@ int NAME(samara_lbm_stream)(int nb, int n, const float *src32, const PTYPE *src1
                         rows[a][c] = buf + (a * 3 + (y - 1 + c + 3) % 3) * row_floats;
                 const size_t base = (((size_t)b * n + x) * n + y) * n;
                 float *orow = buf + 9 * row_floats; /* this row's results: 10 × npad */
+                for (int z0 = 0; z0 < npad; z0 += LANES) {
+                    /* a fixed trip count of one vector: one copy of the body, no epilogue
+                     * (the body is thousands of instructions; copies of it would not fit
+                     * the instruction cache) */
 #pragma GCC ivdep
-                for (int z = 0; z < npad; z++) {
+                    for (int z = z0; z < z0 + LANES; z++) {
                     float m[10] = {0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f};
                     /* f_i(x) pulled from x − c_i: row (x − cx, y − cy), padded index z + 1 − cz.
                      * Opposite velocities go in pairs: their moment shares are the sum and
@@ -122,6 +126,7 @@ int NAME(samara_lbm_stream)(int nb, int n, const float *src32, const PTYPE *src1
                     float o[10];
                     collide(m, gx, gy, gz, tau, smag, o);
                     for (int k = 0; k < 10; k++) orow[k * npad + z] = o[k];
+                    }
                 }
                 for (int k = 0; k < 4; k++)
                     memcpy(dst32 + k * total + base, orow + k * npad, n * sizeof(float));
