@@ -9,6 +9,7 @@ per step before ``fluid.step(cuts)``; ``n_links``, ``n_slots``, ``links()`` and
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Literal
 
@@ -204,8 +205,8 @@ class NativeCutCells:
 
         rot = np.ascontiguousarray(rotations, np.float32)
         par = np.ascontiguousarray(params, np.float32)
-        for _attempt in range(4):
-            found = native.cut_links(
+        found = _within_capacity(
+            lambda: native.cut_links(
                 self.n,
                 self.verts_body,
                 self.vert_batch,
@@ -219,14 +220,13 @@ class NativeCutCells:
                 self.link_dir,
                 self.link_q,
                 self.threads,
-            )
-            if found <= len(self.link_dir):
-                break
-            self._grow_links(2 * found)
-        else:  # pragma: no cover - the second call always fits
-            raise SimulationDiverged("runaway", 0, "cut-link capacity exhausted")
-        for _attempt in range(4):
-            used = native.cut_slots(
+            ),
+            lambda: len(self.link_dir),
+            self._grow_links,
+            "cut-link",
+        )
+        used = _within_capacity(
+            lambda: native.cut_slots(
                 self.n,
                 found,
                 self.link_cell,
@@ -237,12 +237,11 @@ class NativeCutCells:
                 self.slot_cell,
                 self.slot_mask,
                 self.slot_q,
-            )
-            if used <= len(self.slot_mask):
-                break
-            self._grow_slots(2 * used)
-        else:  # pragma: no cover - the second call always fits
-            raise SimulationDiverged("runaway", 0, "cut-cell capacity exhausted")
+            ),
+            lambda: len(self.slot_mask),
+            self._grow_slots,
+            "cut-cell",
+        )
         self.n_slots, self.n_links = used, found
 
     def links(self) -> LinkTable:
@@ -255,6 +254,19 @@ class NativeCutCells:
     def blocked_mask(self) -> np.ndarray:
         """(B, n, n, n) int64: the blocked-pull bit mask of every cell (0 where uncut)."""
         return _mask_grid(self.batch, self.n, self.slot_cell[: self.n_slots], self.slot_mask)
+
+
+def _within_capacity(
+    run: Callable[[], int], capacity: Callable[[], int], grow: Callable[[int], None], what: str
+) -> int:
+    """Call ``run`` (it returns the count it needed) until that fits ``capacity()``, growing
+    to twice the count in between; the count."""
+    for _attempt in range(4):
+        needed = run()
+        if needed <= capacity():
+            return needed
+        grow(2 * needed)
+    raise SimulationDiverged("runaway", 0, f"{what} capacity exhausted")  # pragma: no cover
 
 
 def _mask_grid(batch: int, n: int, cells: np.ndarray, masks: np.ndarray) -> np.ndarray:

@@ -248,12 +248,12 @@ class NativeFluid(Fluid):
     def step(self, cuts: Any = None) -> None:
         src, dst = self.current, 1 - self.current
         arrays = (self._m32[src], self._m16[src], self._m32[dst], self._m16[dst], self.params)
-        self._args.stream(*arrays)
+        self._args.stream(arrays)
         if cuts is not None and cuts.n_slots:
             if not hasattr(cuts, "native"):
                 raise ConfigurationError("NativeFluid needs native cut cells (make_cut_cells)")
             self._args.walls(
-                *arrays,
+                arrays,
                 cuts.n_slots,
                 cuts.slot_cell,
                 cuts.slot_mask,

@@ -82,6 +82,10 @@ def _ok(status: int, what: str) -> None:
         raise MemoryError(f"native {what} kernel could not allocate its work buffers")
 
 
+StateArrays = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+"""(src32, src16, dst32, dst16, params): one step's read and write state and parameters."""
+
+
 class LatticeArgs:
     """The fixed arguments of one lattice (sizes, relaxation, storage) for the C calls."""
 
@@ -106,17 +110,11 @@ class LatticeArgs:
         self._walls = getattr(lib, f"samara_lbm_walls_{sfx}")
         self._health = lib.samara_lbm_health
 
-    def stream(
-        self,
-        src32: np.ndarray,
-        src16: np.ndarray,
-        dst32: np.ndarray,
-        dst16: np.ndarray,
-        params: np.ndarray,
-    ) -> None:
-        """Stream–collide every cell, walls ignored (then :meth:`walls` for the cut cells)."""
+    def _state(self, arrays: StateArrays) -> tuple[int, ...]:
+        """The leading arguments of every lattice kernel: sizes, then checked pointers."""
+        src32, src16, dst32, dst16, params = arrays
         t, pd = self.total, self.p_dtype
-        status = self._stream(
+        return (
             self.batch,
             self.n,
             _p(src32, np.float32, 4 * t),
@@ -124,6 +122,12 @@ class LatticeArgs:
             _p(dst32, np.float32, 4 * t),
             _p(dst16, pd, 6 * t),
             _p(params, np.float32, 12 * self.batch),
+        )
+
+    def stream(self, arrays: StateArrays) -> None:
+        """Stream–collide every cell, walls ignored (then :meth:`walls` for the cut cells)."""
+        status = self._stream(
+            *self._state(arrays),
             self.tau,
             self.smag,
             self.p_scale,
@@ -134,11 +138,7 @@ class LatticeArgs:
 
     def walls(
         self,
-        src32: np.ndarray,
-        src16: np.ndarray,
-        dst32: np.ndarray,
-        dst16: np.ndarray,
-        params: np.ndarray,
+        arrays: StateArrays,
         n_slots: int,
         slot_cell: np.ndarray,
         slot_mask: np.ndarray,
@@ -146,15 +146,8 @@ class LatticeArgs:
         wall_load: np.ndarray,
     ) -> None:
         """Redo the ``n_slots`` cut cells with bounce-back; add their load to ``wall_load``."""
-        t, pd = self.total, self.p_dtype
         status = self._walls(
-            self.batch,
-            self.n,
-            _p(src32, np.float32, 4 * t),
-            _p(src16, pd, 6 * t),
-            _p(dst32, np.float32, 4 * t),
-            _p(dst16, pd, 6 * t),
-            _p(params, np.float32, 12 * self.batch),
+            *self._state(arrays),
             n_slots,
             _p(slot_cell, np.int32, 4 * n_slots),
             _p(slot_mask, np.int32, n_slots),

@@ -72,18 +72,8 @@ static inline float rebuild(int cx, int cy, int cz, float r, float vx, float vy,
     return weight_of(cx, cy, cz) * (r * poly + hp);
 }
 
-/* m += f_i's share of the ten raw moments (ρ, j, Π_xx, Π_yy, Π_zz, Π_xy, Π_xz, Π_yz). */
-static inline void accumulate(int cx, int cy, int cz, float f, float *m) {
-    m[0] += f;
-    if (cx) { m[1] += cx > 0 ? f : -f; m[4] += f; }
-    if (cy) { m[2] += cy > 0 ? f : -f; m[5] += f; }
-    if (cz) { m[3] += cz > 0 ? f : -f; m[6] += f; }
-    if (cx && cy) m[7] += cx * cy > 0 ? f : -f;
-    if (cx && cz) m[8] += cx * cz > 0 ? f : -f;
-    if (cy && cz) m[9] += cy * cz > 0 ? f : -f;
-}
-
-/* accumulate() of f_c and f_−c at once, given s = f_c + f_−c and d = f_c − f_−c. */
+/* m += the shares of f_c and f_−c in the ten raw moments (ρ, j, Π_xx, Π_yy, Π_zz, Π_xy,
+ * Π_xz, Π_yz), given s = f_c + f_−c and d = f_c − f_−c; a single f_c is (s, d) = (f, f). */
 static inline void accumulate_pair(int cx, int cy, int cz, float s, float d, float *m) {
     m[0] += s;
     if (cx) { m[1] += cx > 0 ? d : -d; m[4] += s; }

@@ -208,7 +208,7 @@ int NAME(samara_lbm_walls)(int nb, int n, const float *src32, const PTYPE *src16
                             nb_m[1] * nb_m[1] + nb_m[2] * nb_m[2] + nb_m[3] * nb_m[3], nb_m[4],
                             nb_m[5], nb_m[6], nb_m[7], nb_m[8], nb_m[9]);
             }
-            accumulate(cx, cy, cz, f, m);
+            accumulate_pair(cx, cy, cz, f, f, m);
         }
         float o[10];
         collide(m, gx, gy, gz, tau, smag, o);
