@@ -19,6 +19,14 @@ REDIS_TEST_URL = "redis://127.0.0.1:6379/13"
 """A Redis database number kept for samara's tests; queue names get a per-test prefix too."""
 
 
+def bearer(store: Any, owner: str) -> dict[str, str]:
+    """Authorization headers with a fresh API token of ``owner`` from this store."""
+    from shared.store import tokens
+
+    with store.session() as s:
+        return {"Authorization": f"Bearer {tokens.create_token(s, owner)}"}
+
+
 @contextmanager
 def postgres_database() -> Iterator[str]:
     """A fresh Postgres database for one test (dropped after); skips without Postgres."""

@@ -7,11 +7,11 @@ from pathlib import Path
 
 import pytest
 from fastapi.testclient import TestClient
-from service_support import StubCatalog
+from service_support import StubCatalog, bearer
 
 from api.app import create_app
 from shared.config import Limits, Settings
-from shared.store import Store, tokens
+from shared.store import Store
 
 
 @pytest.fixture
@@ -38,16 +38,11 @@ def client(settings: Settings, store: Store) -> Iterator[TestClient]:
         yield c
 
 
-def _token(store: Store, owner: str) -> dict[str, str]:
-    with store.session() as s:
-        return {"Authorization": f"Bearer {tokens.create_token(s, owner)}"}
-
-
 @pytest.fixture
 def ana(store: Store) -> dict[str, str]:
-    return _token(store, "ana")
+    return bearer(store, "ana")
 
 
 @pytest.fixture
 def bob(store: Store) -> dict[str, str]:
-    return _token(store, "bob")
+    return bearer(store, "bob")

@@ -13,10 +13,11 @@ from pathlib import Path
 import pytest
 from fastapi.testclient import TestClient
 from reliability_api import LIMITS, ThreeSeeds
+from service_support import bearer
 
 from api.app import create_app
 from shared.config import Settings
-from shared.store import Store, tokens
+from shared.store import Store
 
 
 @pytest.fixture
@@ -43,11 +44,6 @@ def client(api_settings: Settings, api_store: Store) -> Iterator[TestClient]:
     app = create_app(api_settings, store=api_store, executor="inline", catalog=ThreeSeeds())
     with TestClient(app, raise_server_exceptions=False) as c:
         yield c
-
-
-def bearer(store: Store, owner: str) -> dict[str, str]:
-    with store.session() as s:
-        return {"Authorization": f"Bearer {tokens.create_token(s, owner)}"}
 
 
 @pytest.fixture
