@@ -225,6 +225,19 @@ class NativeFluid(Fluid):
         self._m32 = [np.zeros(4 * self.total, np.float32) for _ in range(2)]
         self._m16: list[np.ndarray] = [np.zeros(6 * self.total, self._p_numpy) for _ in range(2)]
         self.params = self._host_params
+        # the two directions of the read/write swap, pointers checked once
+        self._bound = [
+            self._args.bind(
+                (
+                    self._m32[src],
+                    self._m16[src],
+                    self._m32[1 - src],
+                    self._m16[1 - src],
+                    self.params,
+                )
+            )
+            for src in (0, 1)
+        ]
         self.wall_load = np.zeros((self.batch, 6), np.float64)
         self._health = np.zeros((self.batch, 4), np.float64)
         self.fill_uniform()
@@ -246,21 +259,20 @@ class NativeFluid(Fluid):
         self._m16[self.current][:] = m16
 
     def step(self, cuts: Any = None) -> None:
-        src, dst = self.current, 1 - self.current
-        arrays = (self._m32[src], self._m16[src], self._m32[dst], self._m16[dst], self.params)
-        self._args.stream(arrays)
+        bound = self._bound[self.current]
+        self._args.stream(bound)
         if cuts is not None and cuts.n_slots:
             if not hasattr(cuts, "native"):
                 raise ConfigurationError("NativeFluid needs native cut cells (make_cut_cells)")
             self._args.walls(
-                arrays,
+                bound,
                 cuts.n_slots,
                 cuts.slot_cell,
                 cuts.slot_mask,
                 cuts.slot_q,
                 self.wall_load,
             )
-        self.current = dst
+        self.current = 1 - self.current
 
     def take_wall_load(self) -> np.ndarray:
         load = self.wall_load.copy()

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -28,6 +29,11 @@ class MassModel:
     center: np.ndarray
     inertia: np.ndarray
     vertices: np.ndarray
+
+    @cached_property
+    def inertia_inverse(self) -> np.ndarray:
+        """(3, 3) I⁻¹, body frame (kept: every step needs it for each seed)."""
+        return np.linalg.inv(self.inertia)
 
     @property
     def radius(self) -> float:
@@ -110,7 +116,7 @@ class BodyState:
 
     def angular_velocity(self, model: MassModel) -> np.ndarray:
         """ω = R I⁻¹ Rᵀ L (world frame, rad/s)."""
-        inv = np.linalg.inv(model.inertia)
+        inv = model.inertia_inverse
         return self.rotation @ (inv @ (self.rotation.T @ self.angular_momentum))
 
 

@@ -39,6 +39,19 @@ def flat_plate(half_x: float, half_y: float, cells: int = 8) -> TriangleMesh:
     return TriangleMesh(verts, np.asarray(faces, np.int64))
 
 
+def twisted_plate(half_x: float, half_y: float, twist: float, cells: int = 10) -> TriangleMesh:
+    """:func:`flat_plate` warped to z = −twist·x·y: a two-bladed pinwheel (blades along y).
+
+    In air flowing up past it (a fall), the pressure on the lower face pushes along the
+    normal (twist·y, twist·x, 1), a torque about z of twist·∫(x² − y²) dA: for a plate
+    longer in y than in x it turns clockwise seen from above (ω_z < 0) for twist > 0.
+    """
+    plate = flat_plate(half_x, half_y, cells)
+    verts = np.asarray(plate.vertices, np.float64).copy()
+    verts[:, 2] = -twist * verts[:, 0] * verts[:, 1]
+    return TriangleMesh(verts, np.asarray(plate.faces))
+
+
 def single_wing(
     length: float = 3.0, chord: float = 1.0, twist: float = 0.15, cells: int = 10
 ) -> TriangleMesh:

@@ -1,6 +1,7 @@
 """A single-winged seed autorotates about the vertical; a symmetric flat disk does not.
 
-Slow (1 s of flight on the default 41³ grid, two seeds in one batch: several minutes).
+Long (1 s of flight on the default 41³ grid, two seeds in one batch: about half a minute
+with the native kernels).
 """
 
 from __future__ import annotations
@@ -19,10 +20,11 @@ from shared.sim.trajectory import Trajectory
 @pytest.mark.long
 @pytest.mark.xfail(
     strict=True,
-    reason="known gap (docs/fidelity.md §4): in 1 s on 41³ seed70 pitches nose-down and "
-    "glides with a falling-leaf sway (tail |ω_z| ≈ 0.3 rad/s) instead of autorotating",
+    reason="known gap (docs/fidelity.md §5): at 5 mm cells the walls damp a wing's rotation "
+    "about 10× too hard (unresolved boundary layer), and seed70's centre of mass sits at "
+    "mid-span; it glides nut-first (tail |ω_z| ≈ 0.3–1 rad/s) instead of autorotating",
 )
-def test_single_wing_autorotates_and_a_disk_does_not(taichi_cpu: str, seeds_dir: Path) -> None:
+def test_single_wing_autorotates_and_a_disk_does_not(seeds_dir: Path) -> None:
     from shared.shapes.library import load_library
     from shared.shapes.seed import shoot_seed
 

@@ -9,7 +9,7 @@ from shared.errors import InvalidInput, SimulationDiverged
 from shared.schemas import InitialCondition, SimulationSpec
 from shared.sim import simulate, simulate_batch
 from shared.sim.simulator import RunOptions
-from shared.sim.testing import flat_disk, flat_plate, single_wing
+from shared.sim.testing import flat_disk, flat_plate, single_wing, twisted_plate
 from shared.sim.trajectory import Trajectory
 
 
@@ -96,6 +96,49 @@ def test_falling_disk_reaches_a_terminal_velocity_far_below_free_fall(taichi_cpu
     late_accel = (vz[-1] - vz[-6]) / (traj.t[-1] - traj.t[-6])
     assert abs(late_accel) < 0.2 * spec.gravity  # it has (nearly) stopped accelerating
     assert np.abs(traj.angular_velocity).max() < 0.5  # a symmetric disk does not spin up
+
+
+def test_spinning_disk_in_still_air_slows_down_and_drags_the_air_along() -> None:
+    """Sign check of the coupling: friction takes spin from the body and gives it to the air."""
+    from shared.sim.rigid import mass_model
+    from shared.sim.simulator import grid_center
+
+    n = 24
+    spec = SimulationSpec(grid=n, steps=400, record_every=50, gravity=0.0)
+    disk = flat_disk(2.0)
+    spin = mass_model(disk, np.zeros(3), spec).inertia @ np.array([0.0, 0.0, 20.0])
+    x, y, _ = np.meshgrid(*[np.arange(n) - grid_center(n)[0]] * 3, indexing="ij")
+    air_spin: list[float] = []
+
+    def on_flow(step: int, rho: np.ndarray, vel: np.ndarray, blocked: np.ndarray) -> None:
+        air_spin.append(float((rho * (x * vel[..., 1] - y * vel[..., 0])).sum()))
+
+    options = RunOptions(flow_every=200, on_flow=on_flow)
+    traj = simulate(
+        disk, np.zeros(3), InitialCondition(angular_momentum=tuple(spin)), spec, options=options
+    )
+    omega = traj.angular_velocity[:, 2]
+    assert omega[0] == pytest.approx(20.0)
+    assert np.all(np.diff(omega) < 0) and omega[-1] > 0.5 * omega[0]  # slows, never reverses
+    assert np.abs(traj.angular_velocity[:, :2]).max() < 1e-3 * omega[0]  # about z only
+    assert len(air_spin) == 2 and 0 < air_spin[0] < air_spin[1]  # the air turns the same way
+
+
+def test_falling_twisted_plates_spin_the_way_their_twist_drives_them() -> None:
+    """A pinwheel turns clockwise seen from above (see ``twisted_plate``); its mirror image
+    turns the other way at the same rate."""
+    spec = SimulationSpec(grid=24, steps=1000, record_every=100)
+    twisted, mirrored = simulate_batch(
+        [
+            (twisted_plate(0.5, 2.0, 0.25), np.zeros(3), InitialCondition()),
+            (twisted_plate(0.5, 2.0, -0.25), np.zeros(3), InitialCondition()),
+        ],
+        spec,
+    )
+    assert isinstance(twisted, Trajectory) and isinstance(mirrored, Trajectory)
+    spin, spin_mirrored = twisted.angular_velocity[:, 2], mirrored.angular_velocity[:, 2]
+    assert np.all(np.diff(spin) < 0) and spin[-1] < -0.3  # rad/s after 0.1 s, still spinning up
+    np.testing.assert_allclose(spin_mirrored, -spin, atol=0.02 * abs(spin[-1]))
 
 
 def test_launch_above_the_mach_limit_is_refused(taichi_cpu: str) -> None:

@@ -110,8 +110,10 @@ class LatticeArgs:
         self._walls = getattr(lib, f"samara_lbm_walls_{sfx}")
         self._health = lib.samara_lbm_health
 
-    def _state(self, arrays: StateArrays) -> tuple[int, ...]:
-        """The leading arguments of every lattice kernel: sizes, then checked pointers."""
+    def bind(self, arrays: StateArrays) -> tuple[int, ...]:
+        """The leading arguments of every lattice kernel for these arrays: sizes, then
+        checked pointers. Bind once and reuse while the arrays live: the checks cost more
+        than a small kernel call."""
         src32, src16, dst32, dst16, params = arrays
         t, pd = self.total, self.p_dtype
         return (
@@ -124,10 +126,11 @@ class LatticeArgs:
             _p(params, np.float32, 12 * self.batch),
         )
 
-    def stream(self, arrays: StateArrays) -> None:
-        """Stream–collide every cell, walls ignored (then :meth:`walls` for the cut cells)."""
+    def stream(self, bound: tuple[int, ...]) -> None:
+        """Stream–collide every cell of the :meth:`bind`-ed state, walls ignored (then
+        :meth:`walls` for the cut cells)."""
         status = self._stream(
-            *self._state(arrays),
+            *bound,
             self.tau,
             self.smag,
             self.p_scale,
@@ -138,7 +141,7 @@ class LatticeArgs:
 
     def walls(
         self,
-        arrays: StateArrays,
+        bound: tuple[int, ...],
         n_slots: int,
         slot_cell: np.ndarray,
         slot_mask: np.ndarray,
@@ -147,7 +150,7 @@ class LatticeArgs:
     ) -> None:
         """Redo the ``n_slots`` cut cells with bounce-back; add their load to ``wall_load``."""
         status = self._walls(
-            *self._state(arrays),
+            *bound,
             n_slots,
             _p(slot_cell, np.int32, 4 * n_slots),
             _p(slot_mask, np.int32, n_slots),

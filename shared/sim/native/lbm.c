@@ -24,7 +24,9 @@
 
 #include "kernels.h"
 
+#ifndef LANES
 #define LANES 16 /* cells per vector pass of the z loop: one AVX-512 register of floats */
+#endif
 #define NC 11 /* buffered per cell: ρ, vx, vy, vz, |v|², pxx, pyy, pzz, pxy, pxz, pyz */
 
 /* The 27 velocities in the order of shared/sim/lattice.py: by |c|₁, then lexicographic. */
