@@ -24,3 +24,15 @@ def test_a_second_initialisation_must_agree(taichi_cpu: str) -> None:
     assert ensure_taichi("auto") == "cpu"
     with pytest.raises(ConfigurationError, match="already runs"):
         ensure_taichi("cpu", threads=1)
+
+
+def test_kernel_choice_follows_the_arch() -> None:
+    from shared.sim import native
+    from shared.sim.fluid import resolve_kernels
+
+    assert resolve_kernels("taichi", "cpu") == "taichi"
+    assert resolve_kernels("auto", "cuda") == "taichi"  # the native kernels are CPU code
+    with pytest.raises(ConfigurationError, match="CPU"):
+        resolve_kernels("native", "cuda")
+    expected = "native" if native.available() else "taichi"
+    assert resolve_kernels("auto", "cpu") == expected
