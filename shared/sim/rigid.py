@@ -35,9 +35,9 @@ class MassModel:
         """(3, 3) I⁻¹, body frame (kept: every step needs it for each seed)."""
         return np.linalg.inv(self.inertia)
 
-    @property
+    @cached_property
     def radius(self) -> float:
-        """Largest distance of a vertex from the centre of mass, m."""
+        """Largest distance of a vertex from the centre of mass, m (kept, as above)."""
         return float(np.linalg.norm(self.vertices, axis=1).max())
 
 
