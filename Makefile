@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 OUT    ?= out/demo
 
-.PHONY: install run demo test test-fast test-long bench bench-lbm lint reliability serve worker clean
+.PHONY: install run demo test test-fast test-long bench bench-lbm bench-gpu lint reliability serve worker clean
 
 install: $(STAMP)
 
@@ -45,6 +45,11 @@ bench: install
 bench-lbm: install
 	$(BIN)/samara bench lbm --json
 	$(BIN)/samara bench lbm --batch 4 --json
+
+# The same step on a GPU (Taichi's cuda kernels), batch 1 and 64; needs an NVIDIA device.
+bench-gpu: install
+	$(BIN)/samara bench lbm --arch cuda --kernels taichi --json
+	$(BIN)/samara bench lbm --arch cuda --kernels taichi --batch 64 --steps 200 --json
 
 lint: install
 	$(BIN)/ruff check .

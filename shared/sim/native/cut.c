@@ -141,11 +141,13 @@ int samara_cut_links(int n, int n_verts, const float *verts_body, const int *ver
     if (fc == NULL) return 1;
     for (size_t t = 0; t < T; t++)
         for (int j = 0; j < 3; j++)
-            for (int r = 0; r < 3; r++) fc[(3 * j + r) * T + t] = verts_grid[3 * faces[3 * t + j] + r];
+            for (int r = 0; r < 3; r++)
+                fc[(3 * j + r) * T + t] = verts_grid[3 * faces[3 * t + j] + r];
     int status = 0;
     /* one list per line direction, concatenated in direction order: the same whatever the
      * thread count */
-#pragma omp parallel num_threads(threads > 0 ? threads : omp_get_max_threads()) reduction(| : status)
+    const int nt = threads > 0 ? threads : omp_get_max_threads();
+#pragma omp parallel num_threads(nt) reduction(| : status)
     {
         unsigned char *flag = malloc(T ? T : 1);
         if (flag == NULL) status |= 1;

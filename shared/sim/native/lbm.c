@@ -133,7 +133,8 @@ static inline void widen_f16(const _Float16 *s, float *d, int n, float scale) {
 #if defined(__AVX512F__)
     const __m512 k = _mm512_set1_ps(scale);
     for (; z + 16 <= n; z += 16)
-        _mm512_storeu_ps(d + z, _mm512_mul_ps(_mm512_cvtph_ps(_mm256_loadu_si256((const __m256i *)(s + z))), k));
+        _mm512_storeu_ps(
+            d + z, _mm512_mul_ps(_mm512_cvtph_ps(_mm256_loadu_si256((const __m256i *)(s + z))), k));
 #endif
     for (; z < n; z++) d[z] = (float)s[z] * scale;
 }

@@ -28,7 +28,8 @@ static void NAME(load_row)(float *dst, const float *s32, const PTYPE *s16, size_
     for (int z = 1; z <= n; z++)
         dst[4 * w + z] = dst[w + z] * dst[w + z] + dst[2 * w + z] * dst[2 * w + z] +
                          dst[3 * w + z] * dst[3 * w + z];
-    for (int k = 0; k < 6; k++) NAME(widen)(s16 + k * total + base, dst + (5 + k) * w + 1, n, p_inv);
+    for (int k = 0; k < 6; k++)
+        NAME(widen)(s16 + k * total + base, dst + (5 + k) * w + 1, n, p_inv);
     for (int k = 0; k < NC; k++) {
         dst[k * w] = periodic ? dst[k * w + n] : far[k];
         dst[k * w + n + 1] = periodic ? dst[k * w + 1] : far[k];
@@ -95,10 +96,10 @@ int NAME(samara_lbm_stream)(int nb, int n, const float *src32, const PTYPE *src1
                      * the instruction cache) */
 #pragma GCC ivdep
                     for (int z = z0; z < z0 + LANES; z++) {
-                    float m[10] = {0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f};
-                    /* f_i(x) pulled from x − c_i: row (x − cx, y − cy), padded index z + 1 − cz.
-                     * Opposite velocities go in pairs: their moment shares are the sum and
-                     * the difference of the two f, which saves a third of the additions. */
+                        float m[10] = {0.0f};
+                        /* f_i(x) is pulled from x − c_i: row (x − cx, y − cy), padded index
+                         * z + 1 − cz. Opposite velocities go in pairs: their moment shares
+                         * are the sum and the difference of the two f, a third fewer adds. */
 #define PULL(cx, cy, cz)                                                                    \
     rebuild(cx, cy, cz, rows[1 - (cx)][1 - (cy)][z + 1 - (cz)],                             \
             rows[1 - (cx)][1 - (cy)][z + 1 - (cz) + w],                                     \
@@ -116,16 +117,16 @@ int NAME(samara_lbm_stream)(int nb, int n, const float *src32, const PTYPE *src1
         const float fp = PULL(cx, cy, cz), fm = PULL(-(cx), -(cy), -(cz));                  \
         accumulate_pair(cx, cy, cz, fp + fm, fp - fm, m);                                   \
     }
-                    m[0] = PULL(0, 0, 0);
-                    PAIR(1, 0, 0) PAIR(0, 1, 0) PAIR(0, 0, 1)
-                    PAIR(1, 1, 0) PAIR(1, -1, 0) PAIR(1, 0, 1) PAIR(1, 0, -1)
-                    PAIR(0, 1, 1) PAIR(0, 1, -1)
-                    PAIR(1, 1, 1) PAIR(1, 1, -1) PAIR(1, -1, 1) PAIR(1, -1, -1)
+                        m[0] = PULL(0, 0, 0);
+                        PAIR(1, 0, 0) PAIR(0, 1, 0) PAIR(0, 0, 1)
+                        PAIR(1, 1, 0) PAIR(1, -1, 0) PAIR(1, 0, 1) PAIR(1, 0, -1)
+                        PAIR(0, 1, 1) PAIR(0, 1, -1)
+                        PAIR(1, 1, 1) PAIR(1, 1, -1) PAIR(1, -1, 1) PAIR(1, -1, -1)
 #undef PAIR
 #undef PULL
-                    float o[10];
-                    collide(m, gx, gy, gz, tau, smag, o);
-                    for (int k = 0; k < 10; k++) orow[k * npad + z] = o[k];
+                        float o[10];
+                        collide(m, gx, gy, gz, tau, smag, o);
+                        for (int k = 0; k < 10; k++) orow[k * npad + z] = o[k];
                     }
                 }
                 for (int k = 0; k < 4; k++)
