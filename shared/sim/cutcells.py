@@ -1,17 +1,16 @@
 """The seed's cut cells on the lattice, rebuilt every step (see ``kernels.cut``).
 
-Two implementations of one interface, as for the fluid: :class:`CutCells` (Taichi) and
-:class:`NativeCutCells` (C, CPU); :func:`make_cut_cells` picks one. Call order:
-construct with the seeds' body-frame surfaces, then ``update(rotations, fluid.params)`` once
-per step before ``fluid.step(cuts)``; ``n_links``, ``n_slots``, ``links()`` and
-``blocked_mask()`` describe the last update.
+Two implementations of one interface (:class:`CutCellSet`), as for the fluid:
+:class:`CutCells` (Taichi) and :class:`NativeCutCells` (C, CPU); :func:`cut_cells_class`
+picks one.
 """
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Literal
 
 import numpy as np
 
@@ -42,12 +41,30 @@ class LinkTable:
     q: np.ndarray
 
 
-class CutCells:
+@dataclass(frozen=True)
+class Surface:
+    """The seeds' triangle soup, as :class:`CutCellSet` takes it."""
+
+    verts_body: np.ndarray
+    faces: np.ndarray
+    vert_batch: np.ndarray
+    face_batch: np.ndarray
+
+
+class CutCellSet(ABC):
     """Cut-cell state of B seeds given as one concatenated triangle soup.
 
     ``verts_body``: (V, 3) body-frame vertices relative to each seed's centre of mass, in
     lattice units; ``faces``: (T, 3) int global vertex indices; ``vert_batch``/``face_batch``:
-    (V,)/(T,) the simulation of each vertex/face; ``areas``: per-simulation surface in cells².
+    (V,)/(T,) the simulation of each vertex/face; ``areas``: per-simulation surface in cells²
+    (it sizes the first capacities, which grow on overflow); ``threads``: CPU threads where
+    the implementation takes them (None: all cores).
+
+    Call order: construct, then ``update(rotations, fluid.params)`` once per step before
+    ``fluid.step(cuts)``. ``n_links``, ``n_slots``, :meth:`links` and :meth:`blocked_mask`
+    describe the last update. Invariants: a cut link blocks both of its ends; a cell holds
+    one slot however many of its links are cut, with the smallest q per direction; an
+    update never leaves a slot of the previous one behind.
     """
 
     def __init__(
@@ -59,24 +76,57 @@ class CutCells:
         vert_batch: np.ndarray,
         face_batch: np.ndarray,
         areas: np.ndarray,
+        threads: int | None = None,
     ) -> None:
-        import taichi as ti
-
-        self.n, self.batch = int(n), int(batch)
-        self.verts_body = ti.ndarray(ti.f32, verts_body.shape)
-        self.verts_body.from_numpy(np.ascontiguousarray(verts_body, np.float32))
-        self.vert_batch = _upload_i32(vert_batch)
-        self.faces = _upload_i32(faces)
-        self.face_batch = _upload_i32(face_batch)
-        self.verts_grid = ti.ndarray(ti.f32, verts_body.shape)
-        self.rot = ti.ndarray(ti.f32, (self.batch, 3, 3))
-        self.slot = ti.ndarray(ti.i32, (self.batch * self.n**3,))
-        self.counters = ti.ndarray(ti.i32, (4,))
+        self.n, self.batch, self.threads = int(n), int(batch), threads
+        self.n_slots = self.n_links = 0
         total_area = float(np.sum(areas))
-        self._allocate(
+        self._setup(
+            Surface(
+                np.asarray(verts_body),
+                np.asarray(faces),
+                np.asarray(vert_batch),
+                np.asarray(face_batch),
+            ),
             int(max(MIN_CAPACITY, SLOTS_PER_AREA * total_area)),
             int(max(MIN_CAPACITY, LINKS_PER_AREA * total_area)),
         )
+
+    @abstractmethod
+    def _setup(self, surface: Surface, slots: int, links: int) -> None:
+        """Keep the surface and allocate the first ``slots`` and ``links`` capacities."""
+
+    @abstractmethod
+    def update(self, rotations: np.ndarray, params: object) -> None:
+        """Rebuild the cut cells for body-to-grid rotations (B, 3, 3) and the centres in
+        ``params`` (the fluid's parameter block, columns 9–11)."""
+
+    @abstractmethod
+    def links(self) -> LinkTable:
+        """The cut links found by the last :meth:`update`."""
+
+    @abstractmethod
+    def blocked_mask(self) -> np.ndarray:
+        """(B, n, n, n) int64: the blocked-pull bit mask of every cell (0 where uncut)."""
+
+
+class CutCells(CutCellSet):
+    """The cut cells on Taichi ndarrays and kernels (any arch)."""
+
+    def _setup(self, surface: Surface, slots: int, links: int) -> None:
+        import taichi as ti
+
+        shape = surface.verts_body.shape
+        self.verts_body = ti.ndarray(ti.f32, shape)
+        self.verts_body.from_numpy(np.ascontiguousarray(surface.verts_body, np.float32))
+        self.vert_batch = _upload_i32(surface.vert_batch)
+        self.faces = _upload_i32(surface.faces)
+        self.face_batch = _upload_i32(surface.face_batch)
+        self.verts_grid = ti.ndarray(ti.f32, shape)
+        self.rot = ti.ndarray(ti.f32, (self.batch, 3, 3))
+        self.slot = ti.ndarray(ti.i32, (self.batch * self.n**3,))
+        self.counters = ti.ndarray(ti.i32, (4,))
+        self._allocate(slots, links)
         self._reset_dense()
 
     def _allocate(self, slots: int, links: int) -> None:
@@ -96,8 +146,6 @@ class CutCells:
         cut.reset_all_slots(self.slot, self.counters)
 
     def update(self, rotations: np.ndarray, params: object) -> None:
-        """Rebuild the cut cells for body-to-grid rotations (B, 3, 3) and the centres in
-        ``params`` (the Fluid's parameter block, columns 9–11)."""
         from shared.sim.kernels import cut
 
         self.rot.from_numpy(np.ascontiguousarray(rotations, np.float32))
@@ -139,51 +187,35 @@ class CutCells:
         self.n_slots, self.n_links = int(counts[0]), int(counts[1])
 
     def links(self) -> LinkTable:
-        """The cut links found by the last :meth:`update`."""
         k = self.n_links
         return LinkTable(
             self.link_cell.to_numpy()[:k], self.link_dir.to_numpy()[:k], self.link_q.to_numpy()[:k]
         )
 
     def blocked_mask(self) -> np.ndarray:
-        """(B, n, n, n) int64: the blocked-pull bit mask of every cell (0 where uncut)."""
         cells = self.slot_cell.to_numpy()[: self.n_slots]
         return _mask_grid(self.batch, self.n, cells, self.slot_mask.to_numpy())
 
 
-class NativeCutCells:
-    """Cut-cell state on numpy arrays, rebuilt by the C kernels (same arguments as
-    :class:`CutCells`; ``threads`` None: all cores). Links come in face order and slots in
-    order of first claim, whatever the thread count."""
+class NativeCutCells(CutCellSet):
+    """The cut cells on numpy arrays, rebuilt by the C kernels (CPU). Links come in order of
+    line direction then face, slots in order of first claim, whatever the thread count."""
 
     native = True
     """Marks a cut-cell set :class:`shared.sim.fluid.NativeFluid` can read."""
 
-    def __init__(
-        self,
-        n: int,
-        batch: int,
-        verts_body: np.ndarray,
-        faces: np.ndarray,
-        vert_batch: np.ndarray,
-        face_batch: np.ndarray,
-        areas: np.ndarray,
-        threads: int | None = None,
-    ) -> None:
+    def _setup(self, surface: Surface, slots: int, links: int) -> None:
         from shared.sim.lattice import LINE_TABLE
 
-        self.n, self.batch, self.threads = int(n), int(batch), threads
-        self.verts_body = np.ascontiguousarray(verts_body, np.float32)
-        self.vert_batch = np.ascontiguousarray(vert_batch, np.int32)
-        self.faces = np.ascontiguousarray(faces, np.int32)
-        self.face_batch = np.ascontiguousarray(face_batch, np.int32)
+        self.verts_body = np.ascontiguousarray(surface.verts_body, np.float32)
+        self.vert_batch = np.ascontiguousarray(surface.vert_batch, np.int32)
+        self.faces = np.ascontiguousarray(surface.faces, np.int32)
+        self.face_batch = np.ascontiguousarray(surface.face_batch, np.int32)
         self.verts_grid = np.zeros_like(self.verts_body)
         self.lines = np.ascontiguousarray(LINE_TABLE, np.int32)
         self.slot = np.full(self.batch * self.n**3, -1, np.int32)
-        total_area = float(np.sum(areas))
-        self._grow_links(int(max(MIN_CAPACITY, LINKS_PER_AREA * total_area)))
-        self._grow_slots(int(max(MIN_CAPACITY, SLOTS_PER_AREA * total_area)))
-        self.n_slots = self.n_links = 0
+        self._grow_links(links)
+        self._grow_slots(slots)
 
     def _grow_links(self, links: int) -> None:
         self.link_cell = np.zeros((links, 4), np.int32)
@@ -198,9 +230,7 @@ class NativeCutCells:
         self.slot[:] = -1
         self.n_slots = 0
 
-    def update(self, rotations: np.ndarray, params: np.ndarray) -> None:
-        """Rebuild the cut cells for body-to-grid rotations (B, 3, 3) and the centres in
-        ``params`` (B, 12) (columns 9–11)."""
+    def update(self, rotations: np.ndarray, params: object) -> None:
         from shared.sim import native
 
         rot = np.ascontiguousarray(rotations, np.float32)
@@ -252,7 +282,6 @@ class NativeCutCells:
         )
 
     def blocked_mask(self) -> np.ndarray:
-        """(B, n, n, n) int64: the blocked-pull bit mask of every cell (0 where uncut)."""
         return _mask_grid(self.batch, self.n, self.slot_cell[: self.n_slots], self.slot_mask)
 
 
@@ -277,13 +306,9 @@ def _mask_grid(batch: int, n: int, cells: np.ndarray, masks: np.ndarray) -> np.n
     return out
 
 
-def make_cut_cells(
-    kernels: Literal["native", "taichi"], *args: Any, threads: int | None = None
-) -> CutCells | NativeCutCells:
-    """Cut cells for the given (resolved) kernels; ``args`` as for :class:`CutCells`."""
-    if kernels == "native":
-        return NativeCutCells(*args, threads=threads)  # type: ignore[misc]
-    return CutCells(*args)
+def cut_cells_class(kernels: Literal["native", "taichi"]) -> type[CutCellSet]:
+    """The cut-cell implementation of the given (resolved) kernels."""
+    return NativeCutCells if kernels == "native" else CutCells
 
 
 def _upload_i32(a: np.ndarray) -> object:

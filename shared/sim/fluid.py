@@ -73,7 +73,7 @@ class Fluid(ABC):
     @abstractmethod
     def step(self, cuts: Any = None) -> None:
         """One fused stream–collide step; momentum exchange accumulates into the wall load.
-        ``cuts``: the cut cells of the same kind (:func:`shared.sim.cutcells.make_cut_cells`)."""
+        ``cuts``: the cut cells of the same kind (:func:`shared.sim.cutcells.cut_cells_class`)."""
 
     @abstractmethod
     def take_wall_load(self) -> np.ndarray:
@@ -263,7 +263,7 @@ class NativeFluid(Fluid):
         self._args.stream(bound)
         if cuts is not None and cuts.n_slots:
             if not hasattr(cuts, "native"):
-                raise ConfigurationError("NativeFluid needs native cut cells (make_cut_cells)")
+                raise ConfigurationError("NativeFluid needs native cut cells (cut_cells_class)")
             self._args.walls(
                 bound,
                 cuts.n_slots,

@@ -138,7 +138,7 @@ class _BatchRun:
         opts: RunOptions,
         kernels: Literal["native", "taichi"],
     ) -> None:
-        from shared.sim.cutcells import make_cut_cells
+        from shared.sim.cutcells import cut_cells_class
         from shared.sim.fluid import PARAMS_WIDTH, make_fluid
 
         self.spec, self.opts = spec, opts
@@ -184,8 +184,7 @@ class _BatchRun:
             fb.append(np.full(len(f.mesh.faces), b))
             areas.append(f.mesh.area() * spec.cells_per_unit**2)
             offset += len(v)
-        self.cuts = make_cut_cells(
-            self.kernels,
+        self.cuts = cut_cells_class(self.kernels)(
             self.n,
             self.batch,
             np.concatenate(verts),
