@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -85,28 +87,67 @@ def euler_matrix(euler: tuple[float, float, float] | np.ndarray) -> np.ndarray:
 
 
 def rotation_step(omega: np.ndarray, dt: float) -> np.ndarray:
-    """(3, 3) exp of the skew matrix of ω·dt (Rodrigues)."""
-    theta = float(np.linalg.norm(omega) * dt)
-    if theta < 1e-12:
-        return np.eye(3)
-    k = omega / np.linalg.norm(omega)
-    kx = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
-    return np.eye(3) + np.sin(theta) * kx + (1 - np.cos(theta)) * (kx @ kx)
+    """(…, 3, 3) exp of the skew matrices of ω·dt (Rodrigues) for (…, 3) ω."""
+    omega = np.asarray(omega, np.float64)
+    speed = np.sqrt((omega * omega).sum(-1))
+    theta = speed * dt
+    k = omega / np.where(speed > 0, speed, 1.0)[..., None]
+    zero = np.zeros_like(k[..., 0])
+    kx = np.stack(
+        [
+            np.stack([zero, -k[..., 2], k[..., 1]], -1),
+            np.stack([k[..., 2], zero, -k[..., 0]], -1),
+            np.stack([-k[..., 1], k[..., 0], zero], -1),
+        ],
+        -2,
+    )
+    turn = (
+        np.eye(3)
+        + np.sin(theta)[..., None, None] * kx
+        + (1 - np.cos(theta))[..., None, None] * (kx @ kx)
+    )
+    return np.where((theta < 1e-12)[..., None, None], np.eye(3), turn)
 
 
 def orthonormalize(r: np.ndarray) -> np.ndarray:
-    """The nearest rotation to a nearly orthonormal ``r`` (one Newton step of the polar
-    decomposition: enough to hold drift at round-off when applied every step)."""
-    return 1.5 * r - 0.5 * r @ r.T @ r
+    """The nearest rotations to nearly orthonormal (…, 3, 3) ``r`` (one Newton step of the
+    polar decomposition: enough to hold drift at round-off when applied every step)."""
+    return 1.5 * r - 0.5 * r @ np.swapaxes(r, -1, -2) @ r
+
+
+class Inertia(Protocol):
+    """What the integrator needs of a mass model: a :class:`MassModel`, or :class:`Bodies`
+    for a batch (``mass`` (B,), ``inertia_inverse`` (B, 3, 3))."""
+
+    @property
+    def mass(self) -> Any: ...
+
+    @property
+    def inertia_inverse(self) -> np.ndarray: ...
+
+
+@dataclass(frozen=True)
+class Bodies:
+    """The mass properties of B seeds stacked, for advancing a batch at once."""
+
+    mass: np.ndarray
+    inertia_inverse: np.ndarray
+
+    @classmethod
+    def of(cls, models: Sequence[MassModel]) -> Bodies:
+        return cls(
+            np.array([m.mass for m in models]), np.stack([m.inertia_inverse for m in models])
+        )
 
 
 @dataclass
 class BodyState:
-    """Rigid-body state in the world frame (SI): z up, the start's centre of mass at 0.
+    """Rigid-body state in the world frame (SI): z up, the start's centre of mass at 0; one
+    body, or B of them stacked along a leading axis.
 
-    - ``position``, ``velocity``: (3,) centre of mass, m and m/s
-    - ``rotation``: (3, 3) body-to-world
-    - ``angular_momentum``: (3,) about the centre of mass, kg·m²/s
+    - ``position``, ``velocity``: (3,) or (B, 3) centre of mass, m and m/s
+    - ``rotation``: (3, 3) or (B, 3, 3) body-to-world
+    - ``angular_momentum``: (3,) or (B, 3) about the centre of mass, kg·m²/s
     """
 
     position: np.ndarray
@@ -114,15 +155,16 @@ class BodyState:
     rotation: np.ndarray
     angular_momentum: np.ndarray
 
-    def angular_velocity(self, model: MassModel) -> np.ndarray:
-        """ω = R I⁻¹ Rᵀ L (world frame, rad/s)."""
-        inv = model.inertia_inverse
-        return self.rotation @ (inv @ (self.rotation.T @ self.angular_momentum))
+    def angular_velocity(self, model: Inertia) -> np.ndarray:
+        """ω = R I⁻¹ Rᵀ L (world frame, rad/s), (3,) or (B, 3)."""
+        body = np.einsum("...ji,...j->...i", self.rotation, self.angular_momentum)
+        body = np.einsum("...ij,...j->...i", model.inertia_inverse, body)
+        return np.einsum("...ij,...j->...i", self.rotation, body)
 
 
 def advance(
     state: BodyState,
-    model: MassModel,
+    model: Inertia,
     force: np.ndarray,
     torque: np.ndarray,
     gravity: float,
@@ -130,8 +172,9 @@ def advance(
 ) -> np.ndarray:
     """Advance ``state`` in place by one step under the fluid force and torque (SI, world
     frame, about the centre of mass) and gravity along −z; return the linear acceleration
-    (m/s²) that the air feels as the frame's inertial force."""
-    accel = force / model.mass + np.array([0.0, 0.0, -gravity])
+    (m/s²) that the air feels as the frame's inertial force. One body with a
+    :class:`MassModel`, or a stacked batch with :class:`Bodies` ((B, 3) force and torque)."""
+    accel = force / np.asarray(model.mass)[..., None] + np.array([0.0, 0.0, -gravity])
     state.velocity = state.velocity + accel * dt
     state.position = state.position + state.velocity * dt
     state.angular_momentum = state.angular_momentum + torque * dt

@@ -28,7 +28,7 @@ from shared.sim.checks import (
 )
 from shared.sim.fluid import Kernels
 from shared.sim.lattice import Storage
-from shared.sim.rigid import BodyState, MassModel, advance, euler_matrix, mass_model
+from shared.sim.rigid import Bodies, BodyState, MassModel, advance, euler_matrix, mass_model
 from shared.sim.trajectory import Trajectory
 from shared.sim.units import LatticeUnits
 
@@ -145,17 +145,18 @@ class _BatchRun:
         self.units = LatticeUnits.from_spec(spec)
         self.batch, self.n = len(flights), spec.grid
         self.models: list[MassModel] = [mass_model(f.mesh, f.nut, spec) for f in flights]
-        self.states: list[BodyState] = []
-        for f, model in zip(flights, self.models, strict=True):
-            rot = euler_matrix(f.initial.euler)
-            state = BodyState(
-                np.zeros(3),
-                np.asarray(f.initial.velocity, np.float64),
-                rot,
-                np.asarray(f.initial.angular_momentum, np.float64),
-            )
-            check_launch(f.initial, spec, model.radius, state.angular_velocity(model))
-            self.states.append(state)
+        self.inertia = Bodies.of(self.models)
+        self.radius = np.array([m.radius for m in self.models])
+        # all B bodies stacked: the host side of a step is a few array operations
+        self.bodies = BodyState(
+            np.zeros((self.batch, 3)),
+            np.array([f.initial.velocity for f in flights], np.float64),
+            np.stack([euler_matrix(f.initial.euler) for f in flights]),
+            np.array([f.initial.angular_momentum for f in flights], np.float64),
+        )
+        self.omega = self.bodies.angular_velocity(self.inertia)
+        for b, f in enumerate(flights):
+            check_launch(f.initial, spec, self.radius[b], self.omega[b])
         self.center = grid_center(self.n)
         self.params = np.zeros((self.batch, PARAMS_WIDTH), np.float32)
         self.accel = np.zeros((self.batch, 3))
@@ -199,23 +200,55 @@ class _BatchRun:
         self.cut_links = 0
 
     def _fill_params(self) -> None:
-        """Per-simulation block: frame acceleration, far field, ω, centre (lattice units)."""
-        u = self.units
-        for b, (state, model) in enumerate(zip(self.states, self.models, strict=True)):
-            if not self.alive[b]:
-                self.params[b] = 0.0
-                self.params[b, 9:12] = self.center
-                continue
-            self.params[b, 0:3] = self.accel[b] / u.acceleration
-            self.params[b, 3:6] = -state.velocity / u.velocity
-            self.params[b, 6:9] = state.angular_velocity(model) * u.dt
-            self.params[b, 9:12] = self.center
+        """Per-simulation block: frame acceleration, far field, ω, centre (lattice units);
+        a stopped simulation gets still air."""
+        u, live = self.units, self.alive[:, None]
+        self.params[:, 0:3] = np.where(live, self.accel / u.acceleration, 0.0)
+        self.params[:, 3:6] = np.where(live, -self.bodies.velocity / u.velocity, 0.0)
+        self.params[:, 6:9] = np.where(live, self.omega * u.dt, 0.0)
+        self.params[:, 9:12] = self.center
 
     def _rotations(self) -> np.ndarray:
-        return np.stack([s.rotation for s in self.states])
+        return self.bodies.rotation
+
+    def _advance_bodies(self, load: np.ndarray, step: int) -> None:
+        """One rigid-body step of every live seed under its load (lattice units)."""
+        spec, u, bodies = self.spec, self.units, self.bodies
+        before = (bodies.position, bodies.velocity, bodies.rotation, bodies.angular_momentum)
+        accel = advance(
+            bodies,
+            self.inertia,
+            load[:, :3] * u.force,
+            load[:, 3:] * u.torque,
+            spec.gravity,
+            spec.dt,
+        )
+        if not self.alive.all():  # stopped seeds stay where they stopped
+            keep = ~self.alive
+            for new, old in zip(
+                (bodies.position, bodies.velocity, bodies.rotation, bodies.angular_momentum),
+                before,
+                strict=True,
+            ):
+                new[keep] = old[keep]
+            accel[keep] = 0.0
+        self.accel = accel
+        self.omega = bodies.angular_velocity(self.inertia)
+        for b in (int(i) for i in np.flatnonzero(self.alive)):
+            err = check_body(
+                bodies.velocity[b],
+                self.omega[b],
+                bodies.rotation[b],
+                self.radius[b],
+                step,
+                spec,
+                self.opts.limits,
+            )
+            if err is not None:
+                self._kill(b, err)
 
     def run(self, progress: Progress | None) -> list[Trajectory | SimulationDiverged]:
-        spec, u = self.spec, self.units
+        spec = self.spec
         steps, every = spec.steps, spec.record_every
         records: list[list[tuple[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray]]] = [
             [] for _ in range(self.batch)
@@ -231,27 +264,7 @@ class _BatchRun:
             # wall flip sign every step, and that odd-even mode must not drive the body
             load = 0.5 * (raw + self.prev_load) if step > 1 else raw
             self.prev_load = raw
-            for b in (int(i) for i in np.flatnonzero(self.alive)):
-                state, model = self.states[b], self.models[b]
-                self.accel[b] = advance(
-                    state,
-                    model,
-                    load[b, :3] * u.force,
-                    load[b, 3:] * u.torque,
-                    spec.gravity,
-                    spec.dt,
-                )
-                err = check_body(
-                    state.velocity,
-                    state.angular_velocity(model),
-                    state.rotation,
-                    model.radius,
-                    step,
-                    spec,
-                    self.opts.limits,
-                )
-                if err is not None:
-                    self._kill(b, err)
+            self._advance_bodies(load, step)
             if step % self.opts.limits.check_every == 0 or step == steps:
                 self._check_lattice(step)
             self._fill_params()
@@ -293,15 +306,15 @@ class _BatchRun:
         records: list[list[tuple[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray]]],
         step: int,
     ) -> None:
+        bodies = self.bodies
         for b in (int(i) for i in np.flatnonzero(self.alive)):
-            s, m = self.states[b], self.models[b]
             records[b].append(
                 (
                     step * self.spec.dt,
-                    s.position.copy(),
-                    s.rotation.copy(),
-                    s.velocity.copy(),
-                    s.angular_velocity(m),
+                    bodies.position[b].copy(),
+                    bodies.rotation[b].copy(),
+                    bodies.velocity[b].copy(),
+                    self.omega[b].copy(),
                 )
             )
 
@@ -334,7 +347,7 @@ class _BatchRun:
         rho, vel = self.fluid.macroscopic()
         world = (
             vel[0].astype(np.float64) * self.units.velocity
-            + self.states[0].velocity[None, None, None, :]
+            + self.bodies.velocity[0][None, None, None, :]
         )
         blocked = self.cuts.blocked_mask()[0] != 0
         self.opts.on_flow(step, rho[0], world, blocked)
