@@ -1,1 +1,1 @@
-"""RQ job functions and the worker process (warm Taichi, Exp* cache)."""
+"""RQ job functions and the worker process (warm simulator, Exp* cache)."""

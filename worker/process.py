@@ -1,6 +1,6 @@
-"""The worker process: an RQ worker that runs jobs in-process, with Taichi and caches warm.
+"""The worker process: an RQ worker that runs jobs in-process, simulator and caches warm.
 
-RQ's default worker forks a fresh child per job, which would initialise Taichi and reload
+RQ's default worker forks a fresh child per job, which would ready the simulator and reload
 the seed library for every sample; samara's worker runs jobs in its own process
 (``SimpleWorker``) so both stay warm. On SIGTERM it finishes the current job, unless that
 takes longer than ``Settings.shutdown_grace_s``: then it hands the job back (its lease

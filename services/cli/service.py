@@ -115,9 +115,13 @@ def worker_command(
     arch: str | None = typer.Option(None, "--arch", help="Taichi arch: cpu or cuda"),
     name: str | None = typer.Option(None, "--name", help="worker name (default host.pid.rand)"),
     burst: bool = typer.Option(False, "--burst", help="exit once the queues are empty"),
-    taichi: bool = typer.Option(True, "--taichi/--no-taichi", help="initialise Taichi at start"),
+    taichi: bool = typer.Option(
+        True,
+        "--taichi/--no-taichi",
+        help="ready the simulator at start (native kernels built, or Taichi initialised)",
+    ),
 ) -> None:
-    """Run an RQ worker: Taichi warm, results written into the store."""
+    """Run an RQ worker: simulator warm, results written into the store."""
     with command_errors():
         import logging
 
