@@ -101,3 +101,19 @@ def test_empty_translating_domain_stays_uniform(kernels: str) -> None:
     assert np.all(np.abs(v[0].reshape(-1, 3).mean(axis=0) - far) <= np.abs(accel) + 1e-9)
     assert abs(np.abs(far).max() - 200 * 3e-5) < 1e-9
     np.testing.assert_allclose(rho, 1.0, atol=1e-5)
+
+
+def test_health_sees_non_finite_cells_and_the_density_band(kernels: str) -> None:
+    from shared.sim.fluid import make_fluid
+
+    n = 8
+    fluid = make_fluid(n, 2, kernels=kernels, tau=0.6)  # type: ignore[arg-type]
+    rho, vel = fluid.macroscopic()
+    rho[1, 2, 3, 4] = np.nan
+    rho[0, 1, 1, 1] = 1.3
+    vel[0, 5, 5, 5] = (0.1, 0.0, 0.0)
+    fluid.set_macroscopic(rho, vel)
+    health = fluid.health()
+    assert health[1, 3] == 1 and health[0, 3] == 0  # the NaN is counted where it is
+    assert health[0, 1] == pytest.approx(1.3) and health[0, 0] == pytest.approx(1.0)
+    assert health[0, 2] == pytest.approx(0.01)

@@ -432,6 +432,13 @@ def fill_uniform(
             dst16[k * total + c] = ti.cast(0.0, p_dtype)
 
 
+@ti.func
+def _non_finite(x):
+    """NaN or ±inf, read off the exponent bits: Taichi compiles with fast math, under which
+    the usual ``x != x`` test is folded away."""
+    return (ti.bit_cast(x, ti.i32) & 0x7F800000) == 0x7F800000
+
+
 @ti.kernel
 def health(src32: ti.types.ndarray(), out: ti.types.ndarray(), cells: ti.i32):
     """Per simulation: out[b] = (min ρ, max ρ, max |v|², count of non-finite cells)."""
@@ -449,7 +456,7 @@ def health(src32: ti.types.ndarray(), out: ti.types.ndarray(), cells: ti.i32):
         vy = src32[2 * total + c]
         vz = src32[3 * total + c]
         v2 = vx * vx + vy * vy + vz * vz
-        if not (r == r and v2 == v2) or ti.abs(r) > 1e30 or v2 > 1e30:
+        if _non_finite(r) or _non_finite(v2) or ti.abs(r) > 1e30 or v2 > 1e30:
             ti.atomic_add(out[b, 3], 1.0)
         else:
             ti.atomic_min(out[b, 0], r)
