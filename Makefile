@@ -46,8 +46,10 @@ bench-lbm: install
 	$(BIN)/samara bench lbm --json
 	$(BIN)/samara bench lbm --batch 4 --json
 
-# The same step on a GPU (Taichi's cuda kernels), batch 1 and 64; needs an NVIDIA device.
+# On a GPU (Taichi's cuda kernels): cuda against native agreement, then the step at batch 1
+# and 64; needs an NVIDIA device.
 bench-gpu: install
+	$(BIN)/python -m pytest -m gpu tests/sim/test_gpu.py
 	$(BIN)/samara bench lbm --arch cuda --kernels taichi --json
 	$(BIN)/samara bench lbm --arch cuda --kernels taichi --batch 64 --steps 200 --json
 
