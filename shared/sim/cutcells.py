@@ -201,9 +201,6 @@ class NativeCutCells(CutCellSet):
     """The cut cells on numpy arrays, rebuilt by the C kernels (CPU). Links come in order of
     line direction then face, slots in order of first claim, whatever the thread count."""
 
-    native = True
-    """Marks a cut-cell set :class:`shared.sim.fluid.NativeFluid` can read."""
-
     def _setup(self, surface: Surface, slots: int, links: int) -> None:
         from shared.sim.lattice import LINE_TABLE
 

@@ -261,8 +261,10 @@ class NativeFluid(Fluid):
     def step(self, cuts: Any = None) -> None:
         bound = self._bound[self.current]
         self._args.stream(bound)
+        from shared.sim.cutcells import NativeCutCells
+
         if cuts is not None and cuts.n_slots:
-            if not hasattr(cuts, "native"):
+            if not isinstance(cuts, NativeCutCells):
                 raise ConfigurationError("NativeFluid needs native cut cells (cut_cells_class)")
             self._args.walls(
                 bound,

@@ -208,9 +208,6 @@ class _BatchRun:
         self.params[:, 6:9] = np.where(live, self.omega * u.dt, 0.0)
         self.params[:, 9:12] = self.center
 
-    def _rotations(self) -> np.ndarray:
-        return self.bodies.rotation
-
     def _advance_bodies(self, load: np.ndarray, step: int) -> None:
         """One rigid-body step of every live seed under its load (lattice units)."""
         spec, u, bodies = self.spec, self.units, self.bodies
@@ -256,7 +253,7 @@ class _BatchRun:
         self._record(records, 0)
         start = time.perf_counter()
         for step in range(1, steps + 1):
-            self.cuts.update(self._rotations(), self.fluid.params)
+            self.cuts.update(self.bodies.rotation, self.fluid.params)
             self.cut_links += self.cuts.n_links
             self.fluid.step(self.cuts)
             raw = self.fluid.take_wall_load()

@@ -24,9 +24,7 @@
 
 #include "kernels.h"
 
-#ifndef LANES
 #define LANES 16 /* cells per vector pass of the z loop: one AVX-512 register of floats */
-#endif
 #define NC 11 /* buffered per cell: ρ, vx, vy, vz, |v|², pxx, pyy, pzz, pxy, pxz, pyz */
 
 /* The 27 velocities in the order of shared/sim/lattice.py: by |c|₁, then lexicographic. */
@@ -151,13 +149,12 @@ static inline void narrow_f16(const float *s, _Float16 *d, int n, float scale) {
     for (; z < n; z++) d[z] = (_Float16)(s[z] * scale);
 }
 
-static inline void widen_f32(const float *s, float *d, int n, float scale) {
+/* float storage: both directions are the same scaled copy */
+static inline void scale_f32(const float *s, float *d, int n, float scale) {
     for (int z = 0; z < n; z++) d[z] = s[z] * scale;
 }
-
-static inline void narrow_f32(const float *s, float *d, int n, float scale) {
-    for (int z = 0; z < n; z++) d[z] = s[z] * scale;
-}
+#define widen_f32 scale_f32
+#define narrow_f32 scale_f32
 
 /* The two element types of the second-order moments generate two copies of each kernel. */
 #define PTYPE _Float16
