@@ -5,12 +5,19 @@ from __future__ import annotations
 import uuid
 from collections.abc import Iterator
 from contextlib import contextmanager
-from typing import Any, ClassVar
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import pytest
 
+from shared.config import Settings
 from shared.optim.base import Evaluation, Optimizer, Sample
 from shared.schemas import InitialCondition, ShapeWeights, TaskSpec
+
+if TYPE_CHECKING:
+    from fastapi.testclient import TestClient
+
+    from shared.store import Store
 
 POSTGRES_ADMIN_URL = "postgresql://postgres@127.0.0.1:5432/test"
 """The running Postgres of these machines (trust auth); test databases are made beside it."""
@@ -25,6 +32,45 @@ def bearer(store: Any, owner: str) -> dict[str, str]:
 
     with store.session() as s:
         return {"Authorization": f"Bearer {tokens.create_token(s, owner)}"}
+
+
+def bearer_fixture(owner: str, store_fixture: str = "store") -> Any:
+    """A fixture named ``owner``: its :func:`bearer` headers from the store ``store_fixture``."""
+
+    # The store fixture is looked up by name because the API and reliability conftests call
+    # their stores differently.
+    @pytest.fixture(name=owner)
+    def headers(request: pytest.FixtureRequest) -> dict[str, str]:
+        return bearer(request.getfixturevalue(store_fixture), owner)
+
+    return headers
+
+
+def inline_api_settings(tmp_path: Path, **overrides: Any) -> Settings:
+    """An in-process API's settings: SQLite in ``tmp_path``, inline executor, no-op jobs."""
+    return Settings(
+        data_dir=tmp_path,
+        database_url=f"sqlite:///{tmp_path / 'api.db'}",
+        executor="inline",
+        job_kind="noop",
+        poll_s=0.01,
+        **overrides,
+    )
+
+
+@contextmanager
+def inline_api_client(
+    settings: Settings, store: Store, catalog: Any, **options: Any
+) -> Iterator[TestClient]:
+    """The API in-process over ``store`` and ``catalog`` with the inline executor."""
+    # Imported here so that the store and worker tests do not load the web stack.
+    from fastapi.testclient import TestClient
+
+    from api.app import create_app
+
+    app = create_app(settings, store=store, executor="inline", catalog=catalog)
+    with TestClient(app, **options) as client:
+        yield client
 
 
 @contextmanager

@@ -7,22 +7,16 @@ from pathlib import Path
 
 import pytest
 from fastapi.testclient import TestClient
-from service_support import StubCatalog, bearer
+from service_support import StubCatalog, bearer_fixture, inline_api_client, inline_api_settings
 
-from api.app import create_app
 from shared.config import Limits, Settings
 from shared.store import Store
 
 
 @pytest.fixture
 def settings(tmp_path: Path) -> Settings:
-    return Settings(
-        data_dir=tmp_path,
-        database_url=f"sqlite:///{tmp_path / 'api.db'}",
-        executor="inline",
-        job_kind="noop",
-        poll_s=0.01,
-        limits=Limits(max_grid=64, max_steps=1000, max_running_tasks=3),
+    return inline_api_settings(
+        tmp_path, limits=Limits(max_grid=64, max_steps=1000, max_running_tasks=3)
     )
 
 
@@ -33,16 +27,9 @@ def store(settings: Settings) -> Store:
 
 @pytest.fixture
 def client(settings: Settings, store: Store) -> Iterator[TestClient]:
-    app = create_app(settings, store=store, executor="inline", catalog=StubCatalog())
-    with TestClient(app) as c:
+    with inline_api_client(settings, store, StubCatalog()) as c:
         yield c
 
 
-@pytest.fixture
-def ana(store: Store) -> dict[str, str]:
-    return bearer(store, "ana")
-
-
-@pytest.fixture
-def bob(store: Store) -> dict[str, str]:
-    return bearer(store, "bob")
+ana = bearer_fixture("ana")
+bob = bearer_fixture("bob")

@@ -13,24 +13,15 @@ from pathlib import Path
 import pytest
 from fastapi.testclient import TestClient
 from reliability_api import LIMITS, ThreeSeeds
-from service_support import bearer
+from service_support import bearer_fixture, inline_api_client, inline_api_settings
 
-from api.app import create_app
 from shared.config import Settings
 from shared.store import Store
 
 
 @pytest.fixture
 def api_settings(tmp_path: Path) -> Settings:
-    return Settings(
-        data_dir=tmp_path,
-        database_url=f"sqlite:///{tmp_path / 'api.db'}",
-        executor="inline",
-        job_kind="noop",
-        poll_s=0.01,
-        limits=LIMITS,
-        max_body_bytes=20_000,
-    )
+    return inline_api_settings(tmp_path, limits=LIMITS, max_body_bytes=20_000)
 
 
 @pytest.fixture
@@ -41,16 +32,11 @@ def api_store(api_settings: Settings) -> Store:
 @pytest.fixture
 def client(api_settings: Settings, api_store: Store) -> Iterator[TestClient]:
     """The API in-process over SQLite, the inline executor and the stub catalog (seeds a, b, c)."""
-    app = create_app(api_settings, store=api_store, executor="inline", catalog=ThreeSeeds())
-    with TestClient(app, raise_server_exceptions=False) as c:
+    with inline_api_client(
+        api_settings, api_store, ThreeSeeds(), raise_server_exceptions=False
+    ) as c:
         yield c
 
 
-@pytest.fixture
-def ana(api_store: Store) -> dict[str, str]:
-    return bearer(api_store, "ana")
-
-
-@pytest.fixture
-def bob(api_store: Store) -> dict[str, str]:
-    return bearer(api_store, "bob")
+ana = bearer_fixture("ana", store_fixture="api_store")
+bob = bearer_fixture("bob", store_fixture="api_store")

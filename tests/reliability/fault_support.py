@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TypeVar
 
+import httpx
 import pytest
 from service_support import postgres_database, redis_or_skip
 
@@ -49,6 +50,18 @@ def wait_for(check: Callable[[], T | None], timeout_s: float, what: str, every: 
             return value
         time.sleep(every)
     pytest.fail(f"timed out after {timeout_s:.0f} s waiting for {what}")
+
+
+def wait_until_serving(root: str, timeout_s: float = 90) -> None:
+    """Wait for ``samara serve`` at ``root`` to answer its health check."""
+
+    def healthy() -> bool:
+        try:
+            return httpx.get(f"{root}/healthz", timeout=2).status_code == 200
+        except httpx.HTTPError:
+            return False
+
+    wait_for(healthy, timeout_s, "samara serve to answer", every=0.3)
 
 
 def free_port() -> int:

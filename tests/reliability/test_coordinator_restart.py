@@ -12,7 +12,15 @@ from typing import Any
 
 import httpx
 import pytest
-from fault_support import finished, free_port, pool, task_row, task_rows, wait_for
+from fault_support import (
+    finished,
+    free_port,
+    pool,
+    task_row,
+    task_rows,
+    wait_for,
+    wait_until_serving,
+)
 
 from services.coordinator import Coordinator
 from services.executors import InlineExecutor
@@ -64,14 +72,7 @@ def test_a_killed_server_resumes_the_same_iteration_with_the_same_asks(tmp_path:
         root = f"http://127.0.0.1:{port}"
         base = f"{root}/api/v1"
         headers = {"Authorization": f"Bearer {token}"}
-
-        def healthy() -> bool:
-            try:
-                return httpx.get(f"{root}/healthz", timeout=2).status_code == 200
-            except httpx.HTTPError:
-                return False
-
-        wait_for(healthy, 90, "samara serve to answer", every=0.3)
+        wait_until_serving(root)
         made = httpx.post(f"{base}/tasks", json=SPEC, headers=headers, timeout=10)
         assert made.status_code == 201, made.text
         task_id = made.json()["task_id"]

@@ -16,7 +16,7 @@ from typing import Any
 
 import httpx
 import pytest
-from fault_support import free_port, pool, wait_for
+from fault_support import free_port, pool, wait_for, wait_until_serving
 
 from shared.store import samples, tasks
 
@@ -54,14 +54,7 @@ def test_ten_thousand_jobs_none_lost_none_duplicated(tmp_path: Path) -> None:
         client = httpx.Client(
             base_url=f"{root}/api/v1", headers={"Authorization": f"Bearer {token}"}, timeout=30
         )
-
-        def healthy() -> bool:
-            try:
-                return httpx.get(f"{root}/healthz", timeout=2).status_code == 200
-            except httpx.HTTPError:
-                return False
-
-        wait_for(healthy, 90, "samara serve to answer", every=0.3)
+        wait_until_serving(root)
         body: dict[str, Any] = {
             "name": "load",
             "kind": "spin",
@@ -117,7 +110,7 @@ def test_ten_thousand_jobs_none_lost_none_duplicated(tmp_path: Path) -> None:
             rows = [r for t in ids for r in samples.task_samples(s, t)]
         workers_alive = sum(proc.poll() is None for proc in p.procs.values())
     done = [r for r in rows if r.status == "done"]
-    figures = {
+    figures: dict[str, Any] = {
         "tasks": TASKS,
         "workers": WORKERS,
         "jobs": len(rows),
