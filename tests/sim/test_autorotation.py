@@ -20,9 +20,10 @@ from shared.sim.trajectory import Trajectory
 @pytest.mark.long
 @pytest.mark.xfail(
     strict=True,
-    reason="known gap (docs/fidelity.md §5): at 5 mm cells the walls damp a wing's rotation "
-    "about 10× too hard (unresolved boundary layer), and seed70's centre of mass sits at "
-    "mid-span; it glides nut-first (tail |ω_z| ≈ 0.3–1 rad/s) instead of autorotating",
+    reason="known gap (docs/fidelity.md §5): at 3 cells a template unit a wing's chord is "
+    "3-6 cells, too few to carry a stalled blade's pressure (a held pinwheel turns from "
+    "driving to braking at 8-10 rad/s, with or without wall shear), and seed70's centre of "
+    "mass sits at mid-span and mid-chord; it glides nut-first (tail |ω_z| ≈ 0.3-1 rad/s)",
 )
 def test_single_wing_autorotates_and_a_disk_does_not(seeds_dir: Path) -> None:
     from shared.shapes.library import load_library
