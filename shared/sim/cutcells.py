@@ -1,8 +1,8 @@
 """The seed's cut cells on the lattice, rebuilt every step (see ``kernels.cut``).
 
 Two implementations of one interface (:class:`CutCellSet`), as for the fluid:
-:class:`CutCells` (Taichi) and :class:`NativeCutCells` (C, CPU); :func:`cut_cells_class`
-picks one.
+:class:`CutCells` (Taichi) and :class:`NativeCutCells` (C, CPU); :func:`make_cut_cells`
+makes one for the resolved kernels.
 """
 
 from __future__ import annotations
@@ -43,7 +43,13 @@ class LinkTable:
 
 @dataclass(frozen=True)
 class Surface:
-    """The seeds' triangle soup, as :class:`CutCellSet` takes it."""
+    """B seeds as one concatenated triangle soup, as :class:`CutCellSet` takes it.
+
+    - ``verts_body``: (V, 3) body-frame vertices relative to each seed's centre of mass,
+      lattice units
+    - ``faces``: (T, 3) int global vertex indices
+    - ``vert_batch``, ``face_batch``: (V,), (T,) int the simulation of each vertex, face
+    """
 
     verts_body: np.ndarray
     faces: np.ndarray
@@ -52,13 +58,11 @@ class Surface:
 
 
 class CutCellSet(ABC):
-    """Cut-cell state of B seeds given as one concatenated triangle soup.
+    """Cut-cell state of B seeds given as one :class:`Surface`.
 
-    ``verts_body``: (V, 3) body-frame vertices relative to each seed's centre of mass, in
-    lattice units; ``faces``: (T, 3) int global vertex indices; ``vert_batch``/``face_batch``:
-    (V,)/(T,) the simulation of each vertex/face; ``areas``: per-simulation surface in cells²
-    (it sizes the first capacities, which grow on overflow); ``threads``: CPU threads where
-    the implementation takes them (None: all cores).
+    ``areas``: per-simulation surface in cells² (it sizes the first capacities, which grow
+    on overflow); ``threads``: CPU threads where the implementation takes them (None: all
+    cores).
 
     Call order: construct, then ``update(rotations, fluid.params)`` once per step before
     ``fluid.step(cuts)``. ``n_links``, ``n_slots``, :meth:`links` and :meth:`blocked_mask`
@@ -71,10 +75,7 @@ class CutCellSet(ABC):
         self,
         n: int,
         batch: int,
-        verts_body: np.ndarray,
-        faces: np.ndarray,
-        vert_batch: np.ndarray,
-        face_batch: np.ndarray,
+        surface: Surface,
         areas: np.ndarray,
         threads: int | None = None,
     ) -> None:
@@ -82,12 +83,7 @@ class CutCellSet(ABC):
         self.n_slots = self.n_links = 0
         total_area = float(np.sum(areas))
         self._setup(
-            Surface(
-                np.asarray(verts_body),
-                np.asarray(faces),
-                np.asarray(vert_batch),
-                np.asarray(face_batch),
-            ),
+            surface,
             int(max(MIN_CAPACITY, SLOTS_PER_AREA * total_area)),
             int(max(MIN_CAPACITY, LINKS_PER_AREA * total_area)),
         )
@@ -303,9 +299,18 @@ def _mask_grid(batch: int, n: int, cells: np.ndarray, masks: np.ndarray) -> np.n
     return out
 
 
-def cut_cells_class(kernels: Literal["native", "taichi"]) -> type[CutCellSet]:
-    """The cut-cell implementation of the given (resolved) kernels."""
-    return NativeCutCells if kernels == "native" else CutCells
+def make_cut_cells(
+    n: int,
+    batch: int,
+    surface: Surface,
+    areas: np.ndarray,
+    *,
+    kernels: Literal["native", "taichi"],
+    threads: int | None = None,
+) -> CutCellSet:
+    """The cut cells on the given (resolved) kernels; arguments as for :class:`CutCellSet`."""
+    cls = NativeCutCells if kernels == "native" else CutCells
+    return cls(n, batch, surface, areas, threads=threads)
 
 
 def _upload_i32(a: np.ndarray) -> object:

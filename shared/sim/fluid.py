@@ -73,7 +73,7 @@ class Fluid(ABC):
     @abstractmethod
     def step(self, cuts: Any = None) -> None:
         """One fused stream–collide step; momentum exchange accumulates into the wall load.
-        ``cuts``: the cut cells of the same kind (:func:`shared.sim.cutcells.cut_cells_class`)."""
+        ``cuts``: the cut cells of the same kind (:func:`shared.sim.cutcells.make_cut_cells`)."""
 
     @abstractmethod
     def take_wall_load(self) -> np.ndarray:
@@ -265,7 +265,9 @@ class NativeFluid(Fluid):
 
         if cuts is not None and cuts.n_slots:
             if not isinstance(cuts, NativeCutCells):
-                raise ConfigurationError("NativeFluid needs native cut cells (cut_cells_class)")
+                raise ConfigurationError(
+                    "NativeFluid needs native cut cells (make_cut_cells(kernels='native'))"
+                )
             self._args.walls(
                 bound,
                 cuts.n_slots,

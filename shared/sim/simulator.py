@@ -138,7 +138,7 @@ class _BatchRun:
         opts: RunOptions,
         kernels: Literal["native", "taichi"],
     ) -> None:
-        from shared.sim.cutcells import cut_cells_class
+        from shared.sim.cutcells import Surface, make_cut_cells
         from shared.sim.fluid import PARAMS_WIDTH, make_fluid
 
         self.spec, self.opts = spec, opts
@@ -185,14 +185,15 @@ class _BatchRun:
             fb.append(np.full(len(f.mesh.faces), b))
             areas.append(f.mesh.area() * spec.cells_per_unit**2)
             offset += len(v)
-        self.cuts = cut_cells_class(self.kernels)(
+        surface = Surface(
+            np.concatenate(verts), np.concatenate(faces), np.concatenate(vb), np.concatenate(fb)
+        )
+        self.cuts = make_cut_cells(
             self.n,
             self.batch,
-            np.concatenate(verts),
-            np.concatenate(faces),
-            np.concatenate(vb),
-            np.concatenate(fb),
+            surface,
             np.asarray(areas),
+            kernels=self.kernels,
             threads=opts.threads,
         )
         self.errors: list[SimulationDiverged | None] = [None] * self.batch

@@ -17,16 +17,15 @@ def _rotation(seed: int) -> np.ndarray:
 def _cuts(
     kernels: str, n: int, verts: np.ndarray, faces: np.ndarray, rot: np.ndarray, center: np.ndarray
 ):
-    from shared.sim.cutcells import cut_cells_class
+    from shared.sim.cutcells import Surface, make_cut_cells
     from shared.sim.fluid import make_fluid
 
     fluid = make_fluid(n, 1, kernels=kernels, tau=0.6)
     params = np.zeros((1, 12), np.float32)
     params[0, 9:12] = center
     fluid.set_params(params)
-    cuts = cut_cells_class(kernels)(
-        n, 1, verts, faces, np.zeros(len(verts)), np.zeros(len(faces)), np.array([100.0])
-    )
+    surface = Surface(verts, faces, np.zeros(len(verts)), np.zeros(len(faces)))
+    cuts = make_cut_cells(n, 1, surface, np.array([100.0]), kernels=kernels)
     cuts.update(rot[None], fluid.params)
     return cuts
 

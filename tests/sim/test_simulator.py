@@ -24,7 +24,7 @@ def test_seed_at_rest_without_gravity_stays_put(taichi_cpu: str) -> None:
 def _held_plate_loads(kernels: str, n: int, speed: float, steps: int) -> np.ndarray:
     """(steps, 6) force and torque (lattice units) on a broadside square plate held in a
     uniform stream along +z."""
-    from shared.sim.cutcells import cut_cells_class
+    from shared.sim.cutcells import Surface, make_cut_cells
     from shared.sim.fluid import make_fluid
     from shared.sim.simulator import grid_center
 
@@ -43,15 +43,8 @@ def _held_plate_loads(kernels: str, n: int, speed: float, steps: int) -> np.ndar
     fluid.fill_uniform()
     plate = flat_plate(4.0 / 3.0, 4.0 / 3.0)  # 8 × 8 cells at 3 cells per unit
     verts = plate.vertices * spec.cells_per_unit
-    cuts = cut_cells_class(kernels)(
-        n,
-        1,
-        verts,
-        plate.faces,
-        np.zeros(len(verts)),
-        np.zeros(plate.n_faces),
-        np.array([64.0]),
-    )
+    surface = Surface(verts, plate.faces, np.zeros(len(verts)), np.zeros(plate.n_faces))
+    cuts = make_cut_cells(n, 1, surface, np.array([64.0]), kernels=kernels)
     cuts.update(np.eye(3)[None], fluid.params)
     loads = []
     for _ in range(steps):
