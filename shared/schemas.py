@@ -160,6 +160,28 @@ class SimulationSpec(Contract):
         """grid³ × steps: the lattice updates one run of this spec performs."""
         return float(self.grid) ** 3 * self.steps
 
+    def refined(self, factor: int, limits: Any = None) -> SimulationSpec:
+        """The same flight on a lattice ``factor`` times finer in space and time.
+
+        The box, the seed's size, the flight's duration and the sampling times stay; dx and
+        dt shrink together, so lattice velocities (the Mach number) stay too, while
+        τ − 0.5 grows by ``factor``. The cost grows by ``factor``⁴. ``limits`` as for
+        validation.
+        """
+        if factor < 1:
+            from shared.errors import InvalidInput
+
+            raise InvalidInput(f"refinement factor {factor} must be a whole number ≥ 1")
+        finer = self.model_dump() | {
+            "grid": (self.grid - 1) * factor + 1,
+            "dx": self.dx / factor,
+            "dt": self.dt / factor,
+            "cells_per_unit": self.cells_per_unit * factor,
+            "steps": self.steps * factor,
+            "record_every": self.record_every * factor,
+        }
+        return SimulationSpec.model_validate(finer, context={"limits": limits})
+
 
 class UniformBox(Contract):
     """A uniform distribution over an axis-aligned box of 3-vectors."""

@@ -85,3 +85,26 @@ def test_task_spec_consistency() -> None:
         TaskSpec(kind="spin", bases=["a"], initial_weights={"b": 1.0})
     with pytest.raises(ValidationError, match="library"):
         TaskSpec(kind="spin", bases=["a"], library="../../etc")
+
+
+def test_a_refined_spec_is_the_same_flight_on_a_finer_lattice() -> None:
+    from shared.errors import InvalidInput
+    from shared.sim.units import LatticeUnits
+
+    base = SimulationSpec(steps=1000, record_every=50)
+    fine = base.refined(2)
+    assert (fine.grid, fine.steps, fine.record_every) == (81, 2000, 100)
+    # the same box, seed size, duration and sampling times
+    assert math.isclose((fine.grid - 1) * fine.dx, (base.grid - 1) * base.dx)
+    assert math.isclose(fine.cells_per_unit * fine.dx, base.cells_per_unit * base.dx)
+    assert math.isclose(fine.steps * fine.dt, base.steps * base.dt)
+    assert math.isclose(fine.record_every * fine.dt, base.record_every * base.dt)
+    coarse_units, fine_units = LatticeUnits.from_spec(base), LatticeUnits.from_spec(fine)
+    assert math.isclose(fine_units.velocity, coarse_units.velocity)  # same lattice Mach
+    nu = base.viscosity
+    assert math.isclose(fine_units.tau(nu) - 0.5, 2 * (coarse_units.tau(nu) - 0.5))
+    assert base.refined(1) == base
+    with pytest.raises(InvalidInput, match="refinement factor"):
+        base.refined(0)
+    with pytest.raises(ValidationError, match="grid 81 exceeds"):
+        base.refined(2, Limits(max_grid=64))

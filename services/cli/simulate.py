@@ -20,6 +20,11 @@ if TYPE_CHECKING:
     from shared.sim.fluid import Kernels
 
 
+REFINE_HELP = "run the same flight on a lattice K times finer in space and time"
+"""Help of ``--refine``: --grid, --steps and --every count cells and steps at the default
+resolution; the run uses K times as many."""
+
+
 def parse_vector(text: str | None, option: str) -> tuple[float, float, float]:
     """``"a,b,c"`` → three finite floats, or InvalidInput naming the option."""
     if text is None:
@@ -91,6 +96,7 @@ def simulate_command(
     mesh: Path | None = typer.Option(None, "--mesh", help="a seed mesh file instead"),
     steps: int = typer.Option(10_000, "--steps", help="lattice steps (1e-4 s each)"),
     grid: int = typer.Option(41, "--grid", help="lattice edge in cells"),
+    refine: int = typer.Option(1, "--refine", min=1, help=REFINE_HELP),
     euler: str | None = typer.Option(None, "--euler", help="Euler angles a,b,c (rad)"),
     velocity: str | None = typer.Option(None, "--velocity", help="launch velocity x,y,z (m/s)"),
     angular_momentum: str | None = typer.Option(
@@ -117,7 +123,7 @@ def simulate_command(
                 "record_every": max(1, min(100, steps // 10)),
             },
             context={"limits": cfg.limits},
-        )
+        ).refined(refine, cfg.limits)
         initial = InitialCondition(
             euler=parse_vector(euler, "--euler"),
             velocity=parse_vector(velocity, "--velocity"),
@@ -134,7 +140,7 @@ def simulate_command(
 
             writer = FlowWriter(vtk, spec.dx)
             options = RunOptions(
-                threads=cfg.cpu_threads, kernels=chosen, flow_every=every, on_flow=writer
+                threads=cfg.cpu_threads, kernels=chosen, flow_every=every * refine, on_flow=writer
             )
         with step_progress("simulate") as report:
             traj = simulate(seed_mesh, nut, initial, spec, progress=report, options=options)
@@ -233,6 +239,7 @@ def fidelity_command(
     library: str = typer.Option("natural5000", "--library", help="the natural library"),
     steps: int = typer.Option(10_000, "--steps", help="lattice steps (1e-4 s each)"),
     grid: int = typer.Option(41, "--grid", help="lattice edge in cells"),
+    refine: int = typer.Option(1, "--refine", min=1, help=REFINE_HELP),
     seeds: str | None = typer.Option(None, "--seeds", help="keys, default seed00,...,seed70"),
     as_json: bool = typer.Option(False, "--json", help="print one JSON object"),
 ) -> None:
@@ -247,7 +254,7 @@ def fidelity_command(
         spec = SimulationSpec.model_validate(
             {"grid": grid, "steps": steps, "record_every": max(1, min(50, steps // 20))},
             context={"limits": cfg.limits},
-        )
+        ).refined(refine, cfg.limits)
         keys = tuple(k.strip() for k in seeds.split(",")) if seeds else BASE_SEEDS
         summaries = run_fidelity(
             library, cfg.library_dirs, spec, out, keys, log=lambda m: typer.echo(m, err=True)

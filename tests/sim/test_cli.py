@@ -62,6 +62,26 @@ def test_simulate_writes_the_trajectory_and_flow(tmp_path: Path, taichi_cpu: str
     assert (vtk / "flow_0000040.vti").read_bytes().startswith(b"<?xml")
 
 
+def test_simulate_refined_flies_the_same_time_on_a_finer_lattice(tmp_path: Path) -> None:
+    mesh = tmp_path / "disk.ply"
+    save_mesh(flat_disk(1.2), mesh)
+    flights = {}
+    for refine in ("1", "2"):
+        out = tmp_path / f"t{refine}.npz"
+        common = ["simulate", "--mesh", str(mesh), "--steps", "20", "--grid", "12"]
+        result = runner.invoke(app, [*common, "--refine", refine, "--out", str(out), "--json"])
+        assert result.exit_code == 0, result.output
+        flights[refine] = (json.loads(result.stdout), Trajectory.load_npz(out))
+    (coarse, coarse_traj), (fine, fine_traj) = flights["1"], flights["2"]
+    assert (coarse["steps"], fine["steps"]) == (20, 40)
+    np.testing.assert_allclose(fine_traj.t, coarse_traj.t)  # the same sampling times
+    free_fall = -0.5 * 9.8 * coarse_traj.t[-1] ** 2
+    for traj in (coarse_traj, fine_traj):
+        assert free_fall < traj.position[-1, 2] < 0  # it fell, slowed by the air
+    bad = runner.invoke(app, ["simulate", "--mesh", str(mesh), "--refine", "0", "--out", "x"])
+    assert bad.exit_code == 2 and "--refine" in bad.output
+
+
 def test_simulate_refuses_bad_input_with_exit_2(tmp_path: Path, taichi_cpu: str) -> None:
     mesh = tmp_path / "disk.ply"
     save_mesh(flat_disk(1.0), mesh)
