@@ -129,6 +129,13 @@ class SimulationSpec(Contract):
     gravity: Finite = Field(9.8, ge=0, description="m/s² along -z")
     seed_mass: Finite = Field(5e-4, gt=0, description="total mass of the seed, kg")
     nut_fraction: Finite = Field(0.3, ge=0, le=1, description="share of the mass in the nut")
+    vein_fraction: Finite = Field(
+        0.0,
+        ge=0,
+        lt=1,
+        description="share of the shell's mass on its leading-edge vein, for seeds that "
+        "name one (0: the uniform shell of DESIGN §5)",
+    )
     cells_per_unit: Finite = Field(3.0, gt=0, description="lattice cells per template unit")
     record_every: int = Field(100, ge=1, description="trajectory sample every k steps")
     mach_limit: Finite = Field(0.4, gt=0, le=1, description="refuse/abort above this Mach")
@@ -298,6 +305,9 @@ class TaskSpec(Contract):
             raise ValueError("a custom task needs at least one loss term")
         if self.kind != "custom" and self.loss_terms:
             raise ValueError("loss_terms are only allowed for kind 'custom'")
+        if self.simulation is not None and self.simulation.vein_fraction > 0:
+            # shape-space seeds are shot from momenta and name no vein vertices
+            raise ValueError("simulation.vein_fraction must be 0: shape-space seeds have no vein")
         return self
 
 

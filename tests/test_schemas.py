@@ -85,6 +85,8 @@ def test_task_spec_consistency() -> None:
         TaskSpec(kind="spin", bases=["a"], initial_weights={"b": 1.0})
     with pytest.raises(ValidationError, match="library"):
         TaskSpec(kind="spin", bases=["a"], library="../../etc")
+    with pytest.raises(ValidationError, match="no vein"):
+        TaskSpec(kind="spin", bases=["a"], simulation=SimulationSpec(vein_fraction=0.3))
 
 
 def test_a_refined_spec_is_the_same_flight_on_a_finer_lattice() -> None:

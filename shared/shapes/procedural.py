@@ -67,6 +67,26 @@ def single_wing() -> TriangleMesh:
     return TriangleMesh(np.column_stack([x, y, z]), faces)
 
 
+def leading_edge(
+    mesh: TriangleMesh, side: float = 1.0, share: float = 0.15, stations: int = 20
+) -> np.ndarray:
+    """(k,) int64 indices of a wing's leading-edge vertices: for a wing laid along y with
+    its chord along x, those within ``share`` of the local chord of its ``side`` (+1: +x,
+    the built-in ``single_wing``'s leading edge) at each of ``stations`` span stations."""
+    v = np.asarray(mesh.vertices)
+    x, y = side * v[:, 0], v[:, 1]
+    bounds = np.linspace(y.min(), y.max(), stations + 1)
+    station = np.clip(np.searchsorted(bounds, y, side="right") - 1, 0, stations - 1)
+    picked = []
+    for k in range(stations):
+        at = np.flatnonzero(station == k)
+        if len(at) < 2:
+            continue
+        front, back = x[at].max(), x[at].min()
+        picked.append(at[x[at] >= front - share * (front - back)])
+    return np.concatenate(picked) if picked else np.zeros(0, np.int64)
+
+
 def paired_wings() -> TriangleMesh:
     """Two wings ≈ 2.6 units long in a shallow V, joined at a nut at the origin."""
     theta = polar_angles()

@@ -9,7 +9,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from shared.errors import InvalidMesh
+from shared.errors import InvalidInput, InvalidMesh
 from shared.schemas import SimulationSpec
 from shared.shapes.mesh import TriangleMesh
 
@@ -43,11 +43,18 @@ class MassModel:
         return float(np.linalg.norm(self.vertices, axis=1).max())
 
 
-def mass_model(mesh: TriangleMesh, nut: np.ndarray, spec: SimulationSpec) -> MassModel:
+def mass_model(
+    mesh: TriangleMesh,
+    nut: np.ndarray,
+    spec: SimulationSpec,
+    vein: np.ndarray | None = None,
+) -> MassModel:
     """Shell mass spread by area, the nut a small sphere at ``nut`` (template units).
 
     The template is scaled by ``spec.cells_per_unit`` cells (of ``spec.dx`` m) per unit.
     Each triangle carries its area share of the shell mass with its exact second moment.
+    With ``spec.vein_fraction`` > 0, that share of the shell mass sits instead on the
+    ``vein``, (k,) int vertex indices (a leading-edge vein), as equal point masses.
     """
     scale = spec.cells_per_unit * spec.dx
     v = np.asarray(mesh.vertices, np.float64) * scale
@@ -67,6 +74,10 @@ def mass_model(mesh: TriangleMesh, nut: np.ndarray, spec: SimulationSpec) -> Mas
     )
     shell_first = sigma * (areas[:, None] * s / 3.0).sum(axis=0)
     shell_second = sigma * second.sum(axis=0)
+    if spec.vein_fraction > 0:
+        shell_first, shell_second = _with_vein(
+            shell_first, shell_second, v, vein, spec.vein_fraction, m_shell
+        )
     center = (shell_first + m_nut * nut_m) / spec.seed_mass
     outer = shell_second + m_nut * np.outer(nut_m, nut_m)
     cov = outer - spec.seed_mass * np.outer(center, center)  # Σ m (x−c)(x−c)ᵀ
@@ -74,6 +85,27 @@ def mass_model(mesh: TriangleMesh, nut: np.ndarray, spec: SimulationSpec) -> Mas
     r_nut = NUT_RADIUS_CELLS * spec.dx
     inertia += 0.4 * m_nut * r_nut**2 * np.eye(3)
     return MassModel(spec.seed_mass, center, inertia, v - center)
+
+
+def _with_vein(
+    first: np.ndarray,
+    second: np.ndarray,
+    v: np.ndarray,
+    vein: np.ndarray | None,
+    fraction: float,
+    m_shell: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The shell's first and second moments (Σ m x, Σ m x xᵀ) with ``fraction`` of its mass
+    ``m_shell`` moved from the uniform sheet onto equal point masses at ``v[vein]`` (m)."""
+    idx = np.asarray(vein if vein is not None else [], np.int64).reshape(-1)
+    if len(idx) == 0:
+        raise InvalidInput("vein_fraction > 0 needs the seed's vein vertices")
+    if idx.min() < 0 or idx.max() >= len(v):
+        raise InvalidInput(f"vein vertex indices out of range [0, {len(v)})")
+    points = v[idx]
+    each = fraction * m_shell / len(idx)
+    keep = 1.0 - fraction
+    return keep * first + each * points.sum(axis=0), keep * second + each * points.T @ points
 
 
 def euler_matrix(euler: tuple[float, float, float] | np.ndarray) -> np.ndarray:

@@ -40,11 +40,14 @@ DEFAULT_STORAGE: Storage = "mixed16"
 
 
 class FlightItem(NamedTuple):
-    """One simulation of a batch: the seed mesh (template units), its nut (3,) and α."""
+    """One simulation of a batch: the seed mesh (template units), its nut (3,) and α; and
+    its leading-edge vein, (k,) int vertex indices, where it has one (see
+    ``SimulationSpec.vein_fraction``)."""
 
     mesh: TriangleMesh
     nut: np.ndarray
     initial: InitialCondition
+    vein: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -144,7 +147,7 @@ class _BatchRun:
         self.spec, self.opts = spec, opts
         self.units = LatticeUnits.from_spec(spec)
         self.batch, self.n = len(flights), spec.grid
-        self.models: list[MassModel] = [mass_model(f.mesh, f.nut, spec) for f in flights]
+        self.models: list[MassModel] = [mass_model(f.mesh, f.nut, spec, f.vein) for f in flights]
         self.inertia = Bodies.of(self.models)
         self.radius = np.array([m.radius for m in self.models])
         # all B bodies stacked: the host side of a step is a few array operations

@@ -1,7 +1,7 @@
 """A single-winged seed autorotates about the vertical; a symmetric flat disk does not.
 
-Long (1 s of flight on the default 41³ grid, two seeds in one batch: about half a minute
-with the native kernels).
+Long (1 s of flight on the default 41³ grid, two or three seeds in one batch: about half a
+minute to a minute with the native kernels).
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from shared.schemas import InitialCondition, ShapeWeights, SimulationSpec
-from shared.sim import simulate_batch
+from shared.sim import FlightItem, simulate_batch
 from shared.sim.testing import flat_disk
 from shared.sim.trajectory import Trajectory
 
@@ -23,7 +23,8 @@ from shared.sim.trajectory import Trajectory
     reason="known gap (docs/fidelity.md §5): at 3 cells a template unit a wing's chord is "
     "3-6 cells, too few to carry a stalled blade's pressure (a held pinwheel turns from "
     "driving to braking at 8-10 rad/s, with or without wall shear), and seed70's centre of "
-    "mass sits at mid-span and mid-chord; it glides nut-first (tail |ω_z| ≈ 0.3-1 rad/s)",
+    "mass sits at mid-span and mid-chord (no leading-edge vein: shape-space seeds name none); "
+    "it glides nut-first (tail |ω_z| ≈ 0.3-1 rad/s)",
 )
 def test_single_wing_autorotates_and_a_disk_does_not(seeds_dir: Path) -> None:
     from shared.shapes.library import load_library
@@ -45,3 +46,39 @@ def test_single_wing_autorotates_and_a_disk_does_not(seeds_dir: Path) -> None:
     disk_spin = np.abs(disk.angular_velocity[tail, 2]).mean()
     assert wing_spin > 10.0  # rad/s: autorotation (measured maples: ~100 rad/s)
     assert disk_spin < 0.1 * wing_spin
+
+
+@pytest.mark.long
+def test_a_wing_with_a_leading_edge_vein_autorotates_led_by_its_heavy_edge() -> None:
+    """The built-in maple-like wing with 30 % of its shell's mass on a leading-edge vein
+    (docs/fidelity.md §5: 20-35 % all autorotate on this lattice, the uniform shell of
+    DESIGN §5 tumbles): it settles into a steady spin about the vertical, turning so that
+    the heavy edge leads, the other way round when the vein is on the other edge; the flat
+    disk does not spin."""
+    from shared.shapes.procedural import leading_edge, procedural_targets
+
+    wing, disk_mesh = procedural_targets()["single_wing"], flat_disk(2.0)
+    # the disk's vein runs along both its ±x edges: the body stays mirror-symmetric
+    rim = np.union1d(leading_edge(disk_mesh, side=1.0), leading_edge(disk_mesh, side=-1.0))
+    spec = SimulationSpec(steps=10_000, record_every=50, vein_fraction=0.3)
+    nut = np.zeros(3)
+    flights = simulate_batch(
+        [
+            FlightItem(wing, nut, InitialCondition(), leading_edge(wing, side=1.0)),
+            FlightItem(wing, nut, InitialCondition(), leading_edge(wing, side=-1.0)),
+            FlightItem(disk_mesh, nut, InitialCondition(), rim),
+        ],
+        spec,
+    )
+    assert all(isinstance(f, Trajectory) for f in flights)
+    plus_x, minus_x, disk = (f.angular_velocity for f in flights if isinstance(f, Trajectory))
+    second_half, tail = slice(100, None), slice(-40, None)  # the last 0.5 s, 0.2 s
+    # the wing lies along +y from its nut: with its +x edge leading it turns clockwise
+    # seen from above (ω_z < 0), with its −x edge leading anticlockwise
+    for spin, sign in ((plus_x, -1.0), (minus_x, 1.0)):
+        assert np.all(sign * spin[second_half, 2] > 0)  # steady: no tumbling
+        tail_spin = np.abs(spin[tail, 2]).mean()
+        assert tail_spin >= 0.9 * np.linalg.norm(spin[tail], axis=1).mean()  # about z
+    wing_spin = np.abs(plus_x[tail, 2]).mean()
+    assert wing_spin > 10.0  # rad/s
+    assert np.abs(disk[tail, 2]).mean() < 0.1 * wing_spin

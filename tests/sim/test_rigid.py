@@ -39,6 +39,40 @@ def test_the_nut_pulls_the_centre_of_mass() -> None:
     assert model.center[0] == pytest.approx(spec.nut_fraction * scale, rel=1e-6)
 
 
+def test_a_vein_moves_its_share_of_the_shell_onto_the_leading_edge() -> None:
+    from shared.errors import InvalidInput
+    from shared.shapes.procedural import leading_edge, single_wing
+
+    wing = single_wing()
+    vein = leading_edge(wing)
+    x = wing.vertices[:, 0]
+    assert 0 < len(vein) < 0.3 * wing.n_vertices and x[vein].mean() > x.mean()
+    plain = mass_model(wing, np.zeros(3), SimulationSpec())
+    spec = SimulationSpec(vein_fraction=0.3)
+    veined = mass_model(wing, np.zeros(3), spec, vein)
+    scale = spec.cells_per_unit * spec.dx
+    shell = spec.seed_mass * (1 - spec.nut_fraction)
+    # the centre of mass moves by the vein's share of the shell times the offset between
+    # the vein's centroid and the uniform sheet's centre of mass
+    sheet_center = plain.center / (1 - spec.nut_fraction)
+    expected = plain.center + 0.3 * shell / spec.seed_mass * (
+        wing.vertices[vein].mean(axis=0) * scale - sheet_center
+    )
+    np.testing.assert_allclose(veined.center, expected, rtol=1e-9, atol=1e-15)
+    assert veined.center[0] > plain.center[0]  # toward the leading edge
+    assert veined.mass == plain.mass
+    assert np.all(np.linalg.eigvalsh(veined.inertia) > 0)
+    np.testing.assert_allclose(veined.inertia, veined.inertia.T, atol=1e-15)
+    # no vein share: the uniform shell whatever the vein
+    np.testing.assert_array_equal(
+        mass_model(wing, np.zeros(3), SimulationSpec(), vein).inertia, plain.inertia
+    )
+    with pytest.raises(InvalidInput, match="vein vertices"):
+        mass_model(wing, np.zeros(3), spec)
+    with pytest.raises(InvalidInput, match="out of range"):
+        mass_model(wing, np.zeros(3), spec, np.array([wing.n_vertices]))
+
+
 def test_euler_matrix_is_intrinsic_xyz() -> None:
     r = euler_matrix((0.3, -0.2, 0.5))
     np.testing.assert_allclose(r @ r.T, np.eye(3), atol=1e-12)
