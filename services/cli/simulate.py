@@ -20,6 +20,9 @@ if TYPE_CHECKING:
     from shared.sim.fluid import Kernels
 
 
+VEIN_HELP = "+x or -x: give a wing laid along y a leading-edge vein on that edge"
+"""Help of ``--vein`` (see ``SimulationSpec.vein_fraction``, docs/fidelity.md §5)."""
+
 REFINE_HELP = "run the same flight on a lattice K times finer in space and time"
 """Help of ``--refine``: --grid, --steps and --every count cells and steps at the default
 resolution; the run uses K times as many."""
@@ -97,6 +100,10 @@ def simulate_command(
     steps: int = typer.Option(10_000, "--steps", help="lattice steps (1e-4 s each)"),
     grid: int = typer.Option(41, "--grid", help="lattice edge in cells"),
     refine: int = typer.Option(1, "--refine", min=1, help=REFINE_HELP),
+    vein_edge: str | None = typer.Option(None, "--vein", help=VEIN_HELP),
+    vein_fraction: float = typer.Option(
+        0.3, "--vein-fraction", help="share of the shell's mass on the --vein edge"
+    ),
     euler: str | None = typer.Option(None, "--euler", help="Euler angles a,b,c (rad)"),
     velocity: str | None = typer.Option(None, "--velocity", help="launch velocity x,y,z (m/s)"),
     angular_momentum: str | None = typer.Option(
@@ -124,6 +131,11 @@ def simulate_command(
             },
             context={"limits": cfg.limits},
         ).refined(refine, cfg.limits)
+        if vein_edge is not None:
+            spec = SimulationSpec.model_validate(
+                spec.model_dump() | {"vein_fraction": vein_fraction},
+                context={"limits": cfg.limits},
+            )
         initial = InitialCondition(
             euler=parse_vector(euler, "--euler"),
             velocity=parse_vector(velocity, "--velocity"),
@@ -132,6 +144,7 @@ def simulate_command(
         if every < 1:
             raise InvalidInput(f"--every must be at least 1, got {every}")
         seed_mesh, nut, source = _seed_shape(library, weights, mode, mesh)
+        vein = None if vein_edge is None else _leading_edge(seed_mesh, vein_edge)
         chosen = _kernels(kernels)
         options = RunOptions(threads=cfg.cpu_threads, kernels=chosen)
         writer = None
@@ -143,7 +156,9 @@ def simulate_command(
                 threads=cfg.cpu_threads, kernels=chosen, flow_every=every * refine, on_flow=writer
             )
         with step_progress("simulate") as report:
-            traj = simulate(seed_mesh, nut, initial, spec, progress=report, options=options)
+            traj = simulate(
+                seed_mesh, nut, initial, spec, progress=report, options=options, vein=vein
+            )
         traj.save_npz(out)
         if png is not None:
             plot_trajectory(traj, png)
@@ -152,6 +167,7 @@ def simulate_command(
             "out": str(out),
             "png": str(png) if png else None,
             "flow_frames": [str(p) for p in writer.written] if writer else [],
+            "vein": {"edge": vein_edge, "fraction": vein_fraction} if vein_edge else None,
             "steps": int(traj.diagnostics["steps"]),
             "final_position": traj.final_position,
             "final_velocity": traj.velocity[-1],
@@ -189,6 +205,16 @@ def plot_trajectory(traj: Any, path: Path) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def _leading_edge(mesh: Any, edge: str) -> np.ndarray:
+    """The vein vertices of ``--vein +x`` or ``--vein -x``."""
+    from shared.shapes.procedural import leading_edge
+
+    sides = {"+x": 1.0, "-x": -1.0}
+    if edge not in sides:
+        raise InvalidInput(f"--vein must be +x or -x, got {edge!r}")
+    return leading_edge(mesh, side=sides[edge])
 
 
 def _kernels(name: str) -> Kernels:

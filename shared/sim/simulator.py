@@ -82,16 +82,16 @@ def simulate(
     spec: SimulationSpec,
     progress: Progress | None = None,
     options: RunOptions | None = None,
+    vein: np.ndarray | None = None,
 ) -> Trajectory:
     """Simulate one flight; raises :class:`SimulationDiverged` (reason, step) on blow-up.
 
     ``mesh`` is in template units (scaled by ``spec.cells_per_unit`` cells per unit), ``nut``
-    (3,) the nut position in the same units. Deterministic for the same inputs, arch and
-    thread count.
+    (3,) the nut position in the same units, ``vein`` as in :class:`FlightItem`.
+    Deterministic for the same inputs, arch and thread count.
     """
-    result = simulate_batch([FlightItem(mesh, np.asarray(nut), initial)], spec, progress, options)[
-        0
-    ]
+    item = FlightItem(mesh, np.asarray(nut), initial, vein)
+    result = simulate_batch([item], spec, progress, options)[0]
     if isinstance(result, SimulationDiverged):
         raise result
     return result

@@ -82,6 +82,27 @@ def test_simulate_refined_flies_the_same_time_on_a_finer_lattice(tmp_path: Path)
     assert bad.exit_code == 2 and "--refine" in bad.output
 
 
+def test_simulate_with_a_vein_flies_a_different_body(tmp_path: Path) -> None:
+    from shared.shapes.procedural import procedural_targets
+
+    mesh = tmp_path / "wing.ply"
+    save_mesh(procedural_targets()["single_wing"], mesh)
+    common = ["simulate", "--mesh", str(mesh), "--steps", "30", "--grid", "24", "--json"]
+    spins = {}
+    for edge in (None, "+x", "-x"):
+        out = tmp_path / f"t{edge}.npz"
+        extra = [] if edge is None else ["--vein", edge]
+        result = runner.invoke(app, [*common, *extra, "--out", str(out)])
+        assert result.exit_code == 0, result.output
+        payload = json.loads(result.stdout)
+        assert payload["vein"] == (None if edge is None else {"edge": edge, "fraction": 0.3})
+        spins[edge] = Trajectory.load_npz(out).angular_velocity[-1]
+    # a vein moves the centre of mass: the air's first pushes turn each body differently
+    assert not np.allclose(spins[None], spins["+x"]) and not np.allclose(spins["+x"], spins["-x"])
+    bad = runner.invoke(app, [*common, "--vein", "y", "--out", str(tmp_path / "t.npz")])
+    assert bad.exit_code == 2 and "--vein must be +x or -x" in bad.output
+
+
 def test_simulate_refuses_bad_input_with_exit_2(tmp_path: Path, taichi_cpu: str) -> None:
     mesh = tmp_path / "disk.ply"
     save_mesh(flat_disk(1.0), mesh)
