@@ -27,6 +27,8 @@ from pydantic import (
     model_validator,
 )
 
+from shared.errors import InvalidInput
+
 ARBITRARY_WEIGHT_SUM_MAX = 2.0
 """The paper's "arbitrary combination": each weight in [0, 1], their sum at most 2."""
 
@@ -176,8 +178,6 @@ class SimulationSpec(Contract):
         validation.
         """
         if factor < 1:
-            from shared.errors import InvalidInput
-
             raise InvalidInput(f"refinement factor {factor} must be a whole number ≥ 1")
         finer = self.model_dump() | {
             "grid": (self.grid - 1) * factor + 1,

@@ -23,6 +23,9 @@ if TYPE_CHECKING:
 VEIN_HELP = "+x or -x: give a wing laid along y a leading-edge vein on that edge"
 """Help of ``--vein`` (see ``SimulationSpec.vein_fraction``, docs/fidelity.md §5)."""
 
+DEFAULT_VEIN_FRACTION = 0.3
+"""Vein share of ``--vein`` without ``--vein-fraction``: mid-window of docs/fidelity.md §5."""
+
 REFINE_HELP = "run the same flight on a lattice K times finer in space and time"
 """Help of ``--refine``: --grid, --steps and --every count cells and steps at the default
 resolution; the run uses K times as many."""
@@ -101,8 +104,8 @@ def simulate_command(
     grid: int = typer.Option(41, "--grid", help="lattice edge in cells"),
     refine: int = typer.Option(1, "--refine", min=1, help=REFINE_HELP),
     vein_edge: str | None = typer.Option(None, "--vein", help=VEIN_HELP),
-    vein_fraction: float = typer.Option(
-        0.3, "--vein-fraction", help="share of the shell's mass on the --vein edge"
+    vein_fraction: float | None = typer.Option(
+        None, "--vein-fraction", help="share of the shell's mass on the --vein edge (0.3)"
     ),
     euler: str | None = typer.Option(None, "--euler", help="Euler angles a,b,c (rad)"),
     velocity: str | None = typer.Option(None, "--velocity", help="launch velocity x,y,z (m/s)"),
@@ -122,20 +125,20 @@ def simulate_command(
         from shared.sim.simulator import RunOptions, simulate
 
         cfg = settings()
+        if vein_fraction is not None and vein_edge is None:
+            raise InvalidInput("--vein-fraction needs --vein +x or --vein -x")
+        if vein_edge is not None and vein_fraction is None:
+            vein_fraction = DEFAULT_VEIN_FRACTION
         spec = SimulationSpec.model_validate(
             {
                 "grid": grid,
                 "steps": steps,
                 "arch": arch,
                 "record_every": max(1, min(100, steps // 10)),
+                "vein_fraction": vein_fraction or 0.0,
             },
             context={"limits": cfg.limits},
         ).refined(refine, cfg.limits)
-        if vein_edge is not None:
-            spec = SimulationSpec.model_validate(
-                spec.model_dump() | {"vein_fraction": vein_fraction},
-                context={"limits": cfg.limits},
-            )
         initial = InitialCondition(
             euler=parse_vector(euler, "--euler"),
             velocity=parse_vector(velocity, "--velocity"),

@@ -101,6 +101,8 @@ def test_simulate_with_a_vein_flies_a_different_body(tmp_path: Path) -> None:
     assert not np.allclose(spins[None], spins["+x"]) and not np.allclose(spins["+x"], spins["-x"])
     bad = runner.invoke(app, [*common, "--vein", "y", "--out", str(tmp_path / "t.npz")])
     assert bad.exit_code == 2 and "--vein must be +x or -x" in bad.output
+    alone = runner.invoke(app, [*common, "--vein-fraction", "0.2", "--out", "t.npz"])
+    assert alone.exit_code == 2 and "--vein-fraction needs --vein" in alone.output
 
 
 def test_simulate_refuses_bad_input_with_exit_2(tmp_path: Path, taichi_cpu: str) -> None:
