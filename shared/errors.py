@@ -12,6 +12,8 @@ turns them into a message on stderr with exit status 2.
 - :class:`Unauthorized`: a missing or bad API token.
 - :class:`Conflict`: an operation that the resource's current state does not allow.
 - :class:`SimulationDiverged`: a flight simulation blew up; carries the reason and the step.
+- :class:`InfeasibleDesign`: a design that cannot be flown as asked (it does not fit the
+  lattice, its surface intersects itself); carries a short reason word.
 - :class:`ConfigurationError`: settings that cannot work together.
 """
 
@@ -70,3 +72,16 @@ class SimulationDiverged(SamaraError):
         self.detail = detail
         msg = f"simulation diverged at step {step}: {reason}"
         super().__init__(f"{msg} ({detail})" if detail else msg)
+
+
+class InfeasibleDesign(SamaraError):
+    """A design that cannot be flown as asked: too big for the lattice, a self-intersecting shell.
+
+    ``reason`` is a short machine-readable word (``size``, ``self-intersection``). A task
+    records such a sample as failed with the message, and its optimiser counts it as
+    infeasible, as it counts a diverged flight.
+    """
+
+    def __init__(self, reason: str, message: str) -> None:
+        self.reason = reason
+        super().__init__(message)
