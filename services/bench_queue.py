@@ -62,6 +62,8 @@ def _start_workers(
             [
                 *command,
                 "worker",
+                "--processes",
+                "1",
                 "--queues",
                 "cpu",
                 "--no-taichi",

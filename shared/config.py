@@ -50,7 +50,12 @@ class Settings(BaseSettings):
         description="folders searched for seed libraries by name, besides the built-in one",
     )
     arch: Literal["cpu", "cuda", "auto"] = Field("cpu", description="Taichi arch of workers")
-    cpu_threads: int | None = Field(None, description="Taichi CPU threads; None = all cores")
+    cpu_threads: int | None = Field(
+        None,
+        ge=1,
+        description="CPU threads of one simulation (native kernels, Taichi, torch); None = all "
+        "cores. A worker runs its jobs on `samara worker --threads` (default 1) instead",
+    )
     job_timeout_s: int = Field(3600, description="RQ timeout of one simulation job")
     job_retries: int = Field(2, description="RQ retries of a job that raised or was killed")
     result_ttl_s: int = Field(86_400, description="how long RQ keeps a finished job")

@@ -111,6 +111,9 @@ class NativeLibrary:
                 return self._library
             if self._failure is not None:
                 raise ConfigurationError(self._failure)
+            from shared.threads import prefer_passive_waiting
+
+            prefer_passive_waiting()  # the kernels' OpenMP runtime reads it when it loads
             try:
                 lib = ctypes.CDLL(str(self.build(cache_dir)))
                 self.declare(lib)

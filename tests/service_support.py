@@ -228,3 +228,28 @@ def task_body(**overrides: Any) -> dict[str, Any]:
     }
     body.update(overrides)
     return body
+
+
+def one_stored_sample(store: Any, weights: dict[str, float] | None = None) -> Any:
+    """A task of the tiny spec in ``store`` and one stored sample of it: its ``SampleSpec``.
+
+    ``weights``: the sample's (its keys are the task's bases); default ``a``, ``b`` at 0.5.
+    """
+    from services.dispatch import sample_spec
+    from shared.store import samples, tasks
+
+    weights = weights or {"a": 0.5, "b": 0.5}
+    spec = tiny_spec(bases=list(weights))
+    with store.session() as s:
+        task_id = tasks.create_task(s, owner="ana", spec=spec).id
+    sample = Sample(
+        "it0-c",
+        0,
+        "center",
+        ShapeWeights(weights=weights, mode="barycentric"),
+        InitialCondition(),
+    )
+    x = sample_spec(task_id, spec, sample)
+    with store.session() as s:
+        samples.add_samples(s, [samples.NewSample(spec=x, owner="ana", key=sample.key)])
+    return x

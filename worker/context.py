@@ -54,6 +54,7 @@ class WorkerContext:
             from shared.sim.simulator import select_kernels
 
             self.arch, _kernels = select_kernels(self.arch, "auto", self.settings.cpu_threads)
+            self._limit_threads()
         from shared.shapes.library import BUILTIN_NAME, load_library
         from shared.shapes.seed import ShapeCache
 
@@ -63,6 +64,18 @@ class WorkerContext:
                 self.libraries[BUILTIN_NAME] = load_library(BUILTIN_NAME)
             except SamaraError as exc:
                 log.warning("built-in library not loaded at start: %s", exc)
+
+    def _limit_threads(self) -> None:
+        from shared.threads import limit_torch_threads, resolve_threads
+
+        limit_torch_threads(resolve_threads(self.settings.cpu_threads))
+
+    def run_options(self) -> Any:
+        """How this worker's jobs fly: ``Settings.cpu_threads`` threads (``RunOptions``)."""
+        from shared.sim.simulator import RunOptions
+
+        self._limit_threads()  # torch may have been loaded by the job before
+        return RunOptions(threads=self.settings.cpu_threads)
 
     @property
     def max_attempts(self) -> int:

@@ -56,7 +56,8 @@ def with_retries(write: Callable[[], T], what: str) -> T:
 
 
 def simulate_sample(spec: SampleSpec, ctx: WorkerContext) -> SampleResult:
-    """Shoot, simulate and score the sample (engineer 4's ``evaluate_sample``)."""
+    """Shoot, simulate and score the sample (``shared.tasks.evaluate.evaluate_sample``) on
+    the worker's threads and kernels."""
     from shared.tasks.evaluate import evaluate_sample
 
     return evaluate_sample(
@@ -64,6 +65,7 @@ def simulate_sample(spec: SampleSpec, ctx: WorkerContext) -> SampleResult:
         libraries=ctx.libraries,
         shape_cache=ctx.shape_cache,
         search_dirs=ctx.settings.library_dirs,
+        options=ctx.run_options(),
     )
 
 

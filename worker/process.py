@@ -82,6 +82,11 @@ def _worker_class() -> type[Any]:
             except RedisError as exc:
                 log.warning("worker %s: could not unsubscribe (%s)", self.name, exc)
 
+        def _install_signal_handlers(self) -> None:
+            super()._install_signal_handlers()
+            if self.stop_requested.is_set():  # a stop that came before RQ's handlers did
+                self._stop_requested = True
+
         def request_stop(self, signum: int, frame: Any) -> None:
             self.stop_requested.set()
             grace = self.context.settings.shutdown_grace_s
@@ -165,6 +170,22 @@ def _stop_on_signals(stop: threading.Event) -> None:
     signal.signal(signal.SIGINT, handler)
 
 
+def connect_for_serving(settings: Settings, queues: list[str]) -> Any:
+    """Check the queue names and reach Redis: the connection, or ConfigurationError."""
+    unknown = sorted(set(queues) - set(QUEUE_KINDS))
+    if unknown:
+        raise ConfigurationError(f"unknown queues {unknown}; known: {list(QUEUE_KINDS)}")
+    from redis import Redis
+    from redis.exceptions import RedisError
+
+    connection = Redis.from_url(settings.redis_url)
+    try:
+        connection.ping()
+    except RedisError as exc:
+        raise ConfigurationError(f"cannot reach Redis at {settings.redis_url}: {exc}") from None
+    return connection
+
+
 def run_worker(
     settings: Settings,
     *,
@@ -175,22 +196,15 @@ def run_worker(
     taichi: bool = True,
 ) -> int:
     """Serve jobs from ``queues`` (``cpu``/``gpu``) until stopped; the jobs run."""
-    unknown = sorted(set(queues) - set(QUEUE_KINDS))
-    if unknown:
-        raise ConfigurationError(f"unknown queues {unknown}; known: {list(QUEUE_KINDS)}")
-    from redis import Redis
-    from redis.exceptions import RedisError
     from rq import Queue
 
-    connection = Redis.from_url(settings.redis_url)
-    try:
-        connection.ping()
-    except RedisError as exc:
-        raise ConfigurationError(f"cannot reach Redis at {settings.redis_url}: {exc}") from None
+    connection = connect_for_serving(settings, queues)
     store = Store.from_settings(settings, migrate=False)
     ctx = WorkerContext(settings=settings, store=store, queues=list(queues), arch=arch)
     if name:
         ctx.name = name
+    stop = threading.Event()
+    _stop_on_signals(stop)  # a stop during the warm-up ends the worker cleanly
     ctx.warm_up(taichi=taichi)
     install(ctx)
     rq_queues = [
@@ -202,7 +216,6 @@ def run_worker(
         for q in queues
     ]
     worker_cls = _worker_class()
-    stop = threading.Event()
     ctx.report("idle")
     ctx.start_heartbeat()
     from rq.exceptions import StopRequested

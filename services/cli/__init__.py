@@ -38,5 +38,8 @@ def _assemble() -> None:
 
 def main() -> None:
     """Entry point of the ``samara`` console script."""
+    from shared.threads import prefer_passive_waiting
+
+    prefer_passive_waiting()  # before torch or the native kernels load an OpenMP runtime
     _assemble()
     app()

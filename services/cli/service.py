@@ -113,7 +113,13 @@ def serve_command(
 def worker_command(
     queues: list[str] = typer.Option(["cpu"], "--queues", help="queues to serve: cpu, gpu"),
     arch: str | None = typer.Option(None, "--arch", help="Taichi arch: cpu or cuda"),
-    name: str | None = typer.Option(None, "--name", help="worker name (default host.pid.rand)"),
+    processes: int | None = typer.Option(
+        None, "--processes", help="worker processes to run and supervise [default: the cores]"
+    ),
+    threads: int = typer.Option(1, "--threads", help="CPU threads of each job's simulation"),
+    name: str | None = typer.Option(
+        None, "--name", help="worker name (default host.pid.rand; with N processes name-0…)"
+    ),
     burst: bool = typer.Option(False, "--burst", help="exit once the queues are empty"),
     taichi: bool = typer.Option(
         True,
@@ -121,25 +127,52 @@ def worker_command(
         help="ready the simulator at start (native kernels built, or Taichi initialised)",
     ),
 ) -> None:
-    """Run an RQ worker: simulator warm, results written into the store."""
+    """Run RQ workers (one process per core by default): simulator warm, results stored."""
     with command_errors():
         import logging
 
-        from worker.process import run_worker
+        from shared.threads import available_cores
+        from worker.process import connect_for_serving, run_worker
+        from worker.supervisor import WorkerOptions, run_pool
 
         logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(message)s")
-        cfg = settings()
-        wanted = [q for item in queues for q in item.split(",") if q]
+        cores = available_cores()
+        n = cores if processes is None else processes
+        if n < 1:
+            raise InvalidInput(f"--processes must be at least 1, not {n}")
+        if threads < 1:
+            raise InvalidInput(f"--threads must be at least 1, not {threads}")
+        if n * threads > cores:
+            logging.getLogger("samara.worker").warning(
+                "%d processes × %d threads on %d cores: jobs will take turns", n, threads, cores
+            )
         if arch is not None and arch not in ("cpu", "cuda"):
             raise InvalidInput(f"--arch must be cpu or cuda, not {arch!r}")
-        run_worker(
-            cfg,
+        cfg = settings().model_copy(update={"cpu_threads": threads})
+        wanted = [q for item in queues for q in item.split(",") if q]
+        options = WorkerOptions(
             queues=wanted,
             arch=arch or ("cuda" if cfg.arch == "cuda" else "cpu"),
-            name=name,
             burst=burst,
             taichi=taichi,
+            name=name,
         )
+        if n == 1:
+            run_worker(
+                cfg,
+                queues=options.queues,
+                arch=options.arch,
+                name=name,
+                burst=burst,
+                taichi=taichi,
+            )
+            return
+        connect_for_serving(cfg, options.queues).close()  # refuse before any child starts
+        if options.arch == "cuda" and taichi:
+            from shared.sim.simulator import select_kernels
+
+            select_kernels("cuda", "auto", None)  # no device: ConfigurationError, exit 2
+        run_pool(cfg, options, processes=n)
 
 
 def _http(method: str, url: str, token: str | None, body: Any = None) -> Any:

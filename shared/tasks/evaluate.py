@@ -12,7 +12,7 @@ import math
 import time
 from collections.abc import Callable, Iterable, MutableMapping
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -20,6 +20,9 @@ from shared.errors import InvalidInput, SamaraError, SimulationDiverged
 from shared.schemas import DesignPoint, SampleResult, SampleSpec, TrajectorySummary
 from shared.sim.trajectory import Trajectory
 from shared.tasks.catalog import get_task
+
+if TYPE_CHECKING:
+    from shared.sim.simulator import RunOptions
 
 SUMMARY_POINTS = 200
 """Most samples of the down-sampled trajectory a result carries (the last one included)."""
@@ -93,13 +96,15 @@ def evaluate_sample(
     libraries: LibrarySource | None = None,
     shape_cache: Any = None,
     search_dirs: Iterable[Path] = (),
+    options: RunOptions | None = None,
 ) -> SampleResult:
     """Shoot, simulate and score one sample (see the module docstring).
 
     ``libraries`` keeps loaded libraries warm across calls (a dict, filled on a miss) or
     supplies them (a callable ``ref -> SeedLibrary``); ``search_dirs`` is where a library
     name is looked for (``Settings.library_dirs``). ``shape_cache`` is handed to
-    :func:`shared.shapes.seed.shoot_seed`. Timings are in seconds per stage.
+    :func:`shared.shapes.seed.shoot_seed`. ``options`` says how the flight runs (threads,
+    kernels; the worker's). Timings are in seconds per stage.
     """
     from shared.shapes.seed import shoot_seed
     from shared.sim.simulator import simulate
@@ -129,7 +134,7 @@ def evaluate_sample(
                 spec.design, lambda: shoot_seed(library, spec.weights, cache=shape_cache)
             )
         mark = lap("shoot", mark)
-        trajectory = simulate(mesh, nut, spec.alpha, spec.simulation)
+        trajectory = simulate(mesh, nut, spec.alpha, spec.simulation, options=options)
         mark = lap("simulate", mark)
     except SimulationDiverged as exc:
         return outcome("diverged", error=str(exc), metrics={"diverged_step": float(exc.step)})

@@ -107,7 +107,7 @@ class Pool:
         return proc
 
     def worker(self, name: str, **env: str) -> subprocess.Popen[bytes]:
-        return self.start(name, "worker", "--no-taichi", "--name", name, **env)
+        return self.start(name, "worker", "--processes", "1", "--no-taichi", "--name", name, **env)
 
     def kill(self, name: str) -> None:
         proc = self.procs.pop(name)

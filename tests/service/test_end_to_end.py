@@ -113,10 +113,11 @@ def test_tiny_task_through_the_api_with_two_workers(
     token = json.loads(made.stdout)["token"]
     start = time.monotonic()
     procs = [_start(["serve"], env, tmp_path / "serve.log")]
-    worker_args = ["worker", "--queues", "cpu"] + (
+    # one supervised pool of two worker processes, as `samara worker` runs on a machine
+    worker_args = ["worker", "--processes", "2", "--queues", "cpu"] + (
         [] if job_kind == "simulate" else ["--no-taichi"]
     )
-    procs += [_start(worker_args, env, tmp_path / f"worker{i}.log") for i in range(2)]
+    procs.append(_start(worker_args, env, tmp_path / "worker0.log"))
     try:
         _wait_healthy(base, procs[0], tmp_path / "serve.log")
         submitted = _samara("submit", str(TINY), "--api", base, "--token", token, "--json", env=env)

@@ -12,15 +12,13 @@ import uuid
 from pathlib import Path
 
 import pytest
-from service_support import REDIS_TEST_URL, redis_or_skip, tiny_spec
+from service_support import REDIS_TEST_URL, one_stored_sample, redis_or_skip
 
-from services.dispatch import sample_spec
 from services.executors import Job, RQExecutor
 from shared.config import Settings
-from shared.optim.base import Sample
 from shared.queueing import NOOP_JOB, StrictJSONSerializer
-from shared.schemas import InitialCondition, SampleSpec, ShapeWeights
-from shared.store import Store, samples, tasks
+from shared.schemas import SampleSpec
+from shared.store import Store, samples
 from worker.context import WorkerContext
 from worker.jobs import noop_sample, process_sample
 from worker.process import EXIT_HANDED_BACK
@@ -28,27 +26,10 @@ from worker.process import EXIT_HANDED_BACK
 SAMARA = Path(sys.executable).with_name("samara")
 
 
-def _one_sample(store: Store) -> SampleSpec:
-    spec = tiny_spec()
-    with store.session() as s:
-        task_id = tasks.create_task(s, owner="ana", spec=spec).id
-    sample = Sample(
-        "it0-c",
-        0,
-        "center",
-        ShapeWeights(weights={"a": 0.5, "b": 0.5}, mode="barycentric"),
-        InitialCondition(),
-    )
-    x = sample_spec(task_id, spec, sample)
-    with store.session() as s:
-        samples.add_samples(s, [samples.NewSample(spec=x, owner="ana", key=sample.key)])
-    return x
-
-
 def test_a_duplicate_job_writes_nothing(tmp_path: Path) -> None:
     settings = Settings(data_dir=tmp_path, database_url=f"sqlite:///{tmp_path / 'w.db'}")
     store = Store.from_settings(settings)
-    spec = _one_sample(store)
+    spec = one_stored_sample(store)
     ctx = WorkerContext(settings=settings, store=store, name="w1")
     first = process_sample(ctx, spec, noop_sample)
     second = process_sample(
@@ -64,7 +45,7 @@ def test_a_duplicate_job_writes_nothing(tmp_path: Path) -> None:
 def test_an_evaluation_that_raises_gives_its_lease_back(tmp_path: Path) -> None:
     settings = Settings(data_dir=tmp_path, database_url=f"sqlite:///{tmp_path / 'w.db'}")
     store = Store.from_settings(settings)
-    spec = _one_sample(store)
+    spec = one_stored_sample(store)
 
     def boom(spec: SampleSpec, ctx: WorkerContext) -> None:
         raise RuntimeError("poisoned")
@@ -117,10 +98,10 @@ def _run_until_busy(
         queue_prefix=prefix,
     )
     store = Store.from_settings(settings)
-    spec = _one_sample(store)
+    spec = one_stored_sample(store)
     RQExecutor(settings).submit([Job(spec=spec, function=NOOP_JOB, enqueue=1)])
     proc = subprocess.Popen(
-        [str(SAMARA), "worker", "--no-taichi", "--name", f"wt-{prefix}"],
+        [str(SAMARA), "worker", "--processes", "1", "--no-taichi", "--name", f"wt-{prefix}"],
         env=env,
         stdout=(tmp_path / "worker.log").open("wb"),
         stderr=subprocess.STDOUT,
