@@ -50,7 +50,16 @@ def test_a_planted_pickle_is_refused_and_the_worker_goes_on(tmp_path: Path) -> N
         )
         RQExecutor(p.settings).submit([Job(spec=x, function=NOOP_JOB, enqueue=1)])
         worker = subprocess.run(
-            [str(SAMARA), "worker", "--processes", "1", "--no-taichi", "--burst", "--name", f"{p.prefix}-w"],
+            [
+                str(SAMARA),
+                "worker",
+                "--processes",
+                "1",
+                "--no-taichi",
+                "--burst",
+                "--name",
+                f"{p.prefix}-w",
+            ],
             env=p.env,
             capture_output=True,
             text=True,
