@@ -271,15 +271,56 @@ def token_create(
 
 @bench_app.command("queue")
 def bench_queue_command(
-    jobs: int = typer.Option(300, min=10, help="no-op jobs per run"),
+    optimizer: str = typer.Option("zerograds", help="the task's optimiser"),
+    iterations: int = typer.Option(20, min=1, help="iterations per run"),
+    probes: int = typer.Option(5, min=1, help="probes per iteration (plus the centre)"),
     workers: int = typer.Option(2, min=1, help="worker processes"),
     runs: int = typer.Option(3, min=1, help="runs; medians are reported"),
+    poll: float | None = typer.Option(
+        None, min=0.0, help="coordinator poll interval, s [default: the configured poll_s]"
+    ),
     as_json: bool = typer.Option(False, "--json", help="print one JSON object"),
 ) -> None:
-    """Coordinator + queue overhead per job and throughput, with no-op jobs (needs Redis)."""
+    """Coordinator + queue overhead of a design task with no-op jobs (needs Redis)."""
     with command_errors():
-        from services.bench_queue import bench_queue
+        from services.bench_service import bench_queue
+        from shared.optim.registry import optimizer_class
 
-        report = bench_queue(settings(), jobs=jobs, workers_n=workers, runs=runs)
+        optimizer_class(optimizer)  # an unknown name: exit 2 before anything starts
+        report = bench_queue(
+            settings(),
+            optimizer=optimizer,
+            iterations=iterations,
+            probes=probes,
+            workers_n=workers,
+            runs=runs,
+            poll_s=poll,
+        )
+        emit(report, as_json)
+        sys.stdout.flush()
+
+
+@bench_app.command("pool")
+def bench_pool_command(
+    workers: int = typer.Option(2, min=1, help="worker processes of the pool"),
+    samples: int = typer.Option(8, min=2, help="flights through the pool"),
+    steps: int = typer.Option(2000, min=1, help="lattice steps of each flight"),
+    grid: int = typer.Option(41, min=8, help="lattice edge in cells"),
+    threads: int = typer.Option(1, min=1, help="CPU threads of each job"),
+    as_json: bool = typer.Option(False, "--json", help="print one JSON object"),
+) -> None:
+    """Real flights through `samara worker --processes N` against one worker (needs Redis
+    and the natural library)."""
+    with command_errors():
+        from services.bench_service import bench_pool
+
+        report = bench_pool(
+            settings(),
+            workers_n=workers,
+            samples_n=samples,
+            steps=steps,
+            grid=grid,
+            threads=threads,
+        )
         emit(report, as_json)
         sys.stdout.flush()
