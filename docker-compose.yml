@@ -1,6 +1,8 @@
 # The whole pool on one Docker host: Redis (queues), Postgres (store), the API with the
-# coordinator and the dashboard, and CPU workers. `docker compose up --scale worker=8`
-# sets the number of workers; `samara token create` runs in the api container.
+# coordinator and the dashboard, and CPU workers: one worker container runs one worker process
+# per core it may use (`samara worker --processes N` to say otherwise), each job on one thread,
+# so give each container its own cores (`cpuset`) before scaling it on one host;
+# `samara token create` runs in the api container.
 name: samara
 
 x-samara-env: &samara-env
@@ -60,9 +62,7 @@ services:
   worker:
     image: samara:latest
     command: ["samara", "worker", "--queues", "cpu", "--arch", "cpu"]
-    environment:
-      <<: *samara-env
-      SAMARA_CPU_THREADS: "2"
+    environment: *samara-env
     volumes:
       - samara-data:/data
     depends_on:
@@ -74,8 +74,8 @@ services:
       timeout: 5s
       retries: 3
     deploy:
-      replicas: 2
-    # SIGTERM: the worker finishes its job (or hands it back after the grace period).
+      replicas: 1
+    # SIGTERM: each worker process finishes its job (or hands it back after the grace period).
     stop_grace_period: 40s
     restart: unless-stopped
 
