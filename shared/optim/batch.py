@@ -70,12 +70,17 @@ class Outcome:
     loss: float | None
 
 
-def spec_fingerprint(spec: TaskSpec) -> str:
-    """A digest of everything in a TaskSpec that steers the optimiser."""
-    data = spec.model_dump(mode="json")
+def spec_fingerprint(spec: TaskSpec, *, with_defaults: bool = False) -> str:
+    """A digest of everything in a TaskSpec that steers the optimiser.
+
+    Fields at their default value are left out (at any depth), so that a later version that
+    adds a field with a default keeps every stored state restorable. ``with_defaults``: the
+    digest of the whole dump, as states were fingerprinted before; still accepted on restore.
+    """
+    data = spec.model_dump(mode="json", exclude_defaults=not with_defaults)
     for name in _UNFINGERPRINTED:
         data.pop(name, None)
-    data["optimizer"].pop("iterations", None)  # extending a budget keeps the state valid
+    data.get("optimizer", {}).pop("iterations", None)  # a longer budget keeps the state valid
     return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:16]
 
 
@@ -296,6 +301,9 @@ class BatchOptimizer(Optimizer):
             raise InvalidInput(
                 f"optimiser state is of kind {state.get('kind')!r}, not {cls.name!r}"
             )
-        if state.get("fingerprint") != spec_fingerprint(spec):
+        if state.get("fingerprint") not in (
+            spec_fingerprint(spec),
+            spec_fingerprint(spec, with_defaults=True),
+        ):
             raise InvalidInput("optimiser state was made for a different task spec")
         return cls(spec, _state=state)

@@ -131,6 +131,38 @@ def test_restore_refuses_a_foreign_state() -> None:
     assert restore_optimizer(task_spec("zerograds", iterations=10), state).iteration == 0
 
 
+def test_a_stored_state_survives_an_upgrade_that_adds_spec_fields_with_defaults() -> None:
+    from shared.schemas import OptimizerSpec, SimulationSpec, TaskSpec
+
+    spec = TaskSpec.model_validate(
+        {**task_spec("zerograds", iterations=3, sigma=0.2).model_dump(), "simulation": {"grid": 24}}
+    )
+    opt = make_optimizer(spec)
+    opt.tell(evaluate(spec, opt.ask()))
+    stored_spec = json.loads(spec.model_dump_json())  # as the store keeps them
+    stored_state = json.loads(json.dumps(opt.state_dict()))
+
+    class NextSimulationSpec(SimulationSpec):
+        new_physics_option: float = 1.0
+
+    class NextOptimizerSpec(OptimizerSpec):
+        new_schedule: str = "geometric"
+
+    class NextTaskSpec(TaskSpec):
+        new_top_level_option: int = 7
+        simulation: NextSimulationSpec | None = None
+        optimizer: NextOptimizerSpec = NextOptimizerSpec()
+
+    upgraded = NextTaskSpec.model_validate(stored_spec)
+    assert upgraded.optimizer.new_schedule == "geometric"
+    restored = restore_optimizer(upgraded, stored_state)
+    assert restored.iteration == 1
+    # a steering field that changed still refuses the state
+    changed = NextTaskSpec.model_validate({**stored_spec, "new_top_level_option": 8})
+    with pytest.raises(InvalidInput, match="different task spec"):
+        restore_optimizer(changed, stored_state)
+
+
 def test_bad_settings_are_refused() -> None:
     with pytest.raises(UnknownKey, match="unknown optimiser 'sgd'"):
         from shared.optim import optimizer_class
