@@ -7,8 +7,6 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, Protocol
 
-from shared.errors import ConfigurationError
-
 
 class Catalog(Protocol):
     """What the service needs to know of the seed libraries."""
@@ -37,10 +35,8 @@ class LibraryCatalog:
     def library(self, ref: str) -> Any:
         with self._lock:
             if ref not in self._loaded:
-                try:
-                    from shared.shapes.library import load_library
-                except ImportError as exc:
-                    raise ConfigurationError(f"seed libraries are not available: {exc}") from None
+                from shared.shapes.library import load_library
+
                 # References come from requests: library names only, never server paths.
                 self._loaded[ref] = load_library(ref, self.search_dirs, allow_paths=False)
             return self._loaded[ref]

@@ -2,16 +2,13 @@
 
 from __future__ import annotations
 
-import hashlib
-import json
 import tempfile
 import threading
-from collections import OrderedDict
 from pathlib import Path
 from typing import Any
 
 from services.catalog import Catalog
-from shared.errors import ConfigurationError, InvalidInput
+from shared.errors import InvalidInput
 from shared.schemas import ShapeWeights, SimulationSpec
 
 PREVIEW_CACHE_SIZE = 64
@@ -22,36 +19,27 @@ MESH_FORMATS = {"ply": "application/octet-stream", "obj": "text/plain", "glb": "
 
 
 class ShapeService:
-    """Shoots shapes through shapes-core and keeps the last ones."""
+    """Shoots shapes for the API and keeps the last ones (one :class:`ShapeCache`)."""
 
     def __init__(self, catalog: Catalog) -> None:
+        from shared.shapes.seed import ShapeCache
+
         self.catalog = catalog
-        self._cache: OrderedDict[str, Any] = OrderedDict()
+        self._cache = ShapeCache(max_entries=PREVIEW_CACHE_SIZE)
+        # one shot at a time: the cache is not thread-safe, and a shape that several polls
+        # ask for at once is shot once
         self._lock = threading.Lock()
 
     def shape(self, library: str, weights: ShapeWeights) -> Any:
         """The ``SeedShape`` (mesh and nut) of ``weights`` over ``library``."""
-        key = hashlib.sha256(
-            json.dumps([library, weights.model_dump(mode="json")], sort_keys=True).encode()
-        ).hexdigest()
-        with self._lock:
-            if key in self._cache:
-                self._cache.move_to_end(key)
-                return self._cache[key]
-        try:
-            from shared.shapes.seed import shoot_seed
-        except ImportError as exc:
-            raise ConfigurationError(f"shape shooting is not available: {exc}") from None
+        from shared.shapes.seed import shoot_seed
+
         lib = self.catalog.library(library)
         unknown = sorted(set(weights.weights) - set(lib.keys))
         if unknown:
             raise InvalidInput(f"unknown seed keys: {', '.join(unknown)}")
-        shape = shoot_seed(lib, weights)
         with self._lock:
-            self._cache[key] = shape
-            while len(self._cache) > PREVIEW_CACHE_SIZE:
-                self._cache.popitem(last=False)
-        return shape
+            return shoot_seed(lib, weights, cache=self._cache)
 
     def mesh_json(self, library: str, weights: ShapeWeights) -> dict[str, Any]:
         """Vertices, faces and nut as lists, for the dashboard's viewer."""
@@ -79,10 +67,8 @@ class ShapeService:
     ) -> bytes:
         """The printable cut outline of the shape, at the physical size ``simulation`` gives it
         (geometry's ``write_outline_svg``; its default scale without one)."""
-        try:
-            from shared.shapes.outline import default_metres_per_unit, write_outline_svg
-        except ImportError as exc:
-            raise ConfigurationError(f"cut outlines are not available: {exc}") from None
+        from shared.shapes.outline import default_metres_per_unit, write_outline_svg
+
         shape = self.shape(library, weights)
         with tempfile.TemporaryDirectory() as tmp:
             path = Path(tmp) / "outline.svg"

@@ -16,7 +16,6 @@ _TOPICS = (
     "shape",
     "shape_check",
     "simulate",
-    "bench",
     "bench_shoot",
     "bench_quality",
     "demo",
@@ -24,16 +23,12 @@ _TOPICS = (
     "study",
     "service",
 )
-"""Modules of this package that add commands; a missing one is simply not assembled yet."""
+"""Modules of this package that add commands."""
 
 
 def _assemble() -> None:
     for name in _TOPICS:
-        try:
-            importlib.import_module(f"services.cli.{name}")
-        except ModuleNotFoundError as exc:
-            if exc.name != f"services.cli.{name}":
-                raise
+        importlib.import_module(f"services.cli.{name}")
 
 
 def main() -> None:

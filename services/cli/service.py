@@ -269,6 +269,23 @@ def token_create(
         emit({"token": token, "owner": owner}, as_json, human=token)
 
 
+@token_app.command("revoke")
+def token_revoke(
+    token: str = typer.Argument(..., help="the token, or its id (the part after smr_)"),
+    as_json: bool = typer.Option(False, "--json", help="print one JSON object"),
+) -> None:
+    """Revoke an API token: requests that carry it are refused from now on."""
+    with command_errors():
+        from shared.store import Store, tokens
+
+        token_id = tokens.token_id(token)
+        store = Store.from_settings(settings())
+        with store.session() as s:
+            if not tokens.revoke_token(s, token_id):
+                raise NotFound(f"no API token with id {token_id}")
+        emit({"revoked": token_id}, as_json, human=f"revoked {token_id}")
+
+
 @bench_app.command("queue")
 def bench_queue_command(
     optimizer: str = typer.Option("zerograds", help="the task's optimiser"),

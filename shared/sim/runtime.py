@@ -76,8 +76,3 @@ def _cuda_driver_present() -> bool:
     import ctypes.util
 
     return ctypes.util.find_library("cuda") is not None
-
-
-def current_arch() -> str | None:
-    """The arch Taichi was initialised with in this process, or None."""
-    return None if _initialised is None else _initialised[0]

@@ -15,13 +15,14 @@ import time
 
 from sqlalchemy.orm import Session
 
-from shared.errors import Unauthorized
+from shared.errors import InvalidInput, Unauthorized
 from shared.store.models import ApiTokenRow
 
 TOKEN_PREFIX = "smr"
 """First part of every token, so that leaked ones are easy to recognise."""
 
 _TOKEN_RE = re.compile(rf"^{TOKEN_PREFIX}_([0-9a-f]{{12}})_([A-Za-z0-9_\-]{{43}})$")
+_ID_RE = re.compile(r"^[0-9a-f]{12}$")
 _DUMMY_DIGEST = hashlib.sha256(b"no such token").hexdigest()
 
 
@@ -57,6 +58,16 @@ def verify_token(session: Session, token: str) -> str:
     if not hmac.compare_digest(_digest(secret), expected) or row is None or row.revoked:
         raise Unauthorized("unknown or revoked API token")
     return row.owner
+
+
+def token_id(text: str) -> str:
+    """The id of a token given whole or as its id alone; InvalidInput for anything else."""
+    match = _TOKEN_RE.match(text)
+    if match is not None:
+        return match.group(1)
+    if _ID_RE.match(text):
+        return text
+    raise InvalidInput("not an API token or token id (smr_<12 hex>_<secret>, or the 12 hex)")
 
 
 def revoke_token(session: Session, token_id: str) -> bool:

@@ -1,4 +1,4 @@
-"""The service commands: token create, status, submit errors, run's refusals (exit 2)."""
+"""The service commands: token create and revoke, status, submit errors, run's refusals (exit 2)."""
 
 from __future__ import annotations
 
@@ -32,6 +32,21 @@ def test_token_create_prints_one_json_object_and_stores_a_hash(env: Path) -> Non
     store = Store(f"sqlite:///{env}")
     with store.reader() as s:
         assert tokens.verify_token(s, answer["token"]) == "ana"
+
+
+def test_token_revoke_refuses_the_token_from_then_on(env: Path) -> None:
+    from shared.errors import Unauthorized
+
+    token = json.loads(runner.invoke(app, ["token", "create", "--json"]).stdout)["token"]
+    revoked = runner.invoke(app, ["token", "revoke", token, "--json"])
+    assert revoked.exit_code == 0, revoked.output
+    assert json.loads(revoked.stdout) == {"revoked": token.split("_")[1]}
+    store = Store(f"sqlite:///{env}")
+    with store.reader() as s, pytest.raises(Unauthorized):
+        tokens.verify_token(s, token)
+    for bad, message in (("smr_000000000000", "not an API token"), ("0" * 12, "no API token")):
+        result = runner.invoke(app, ["token", "revoke", bad])
+        assert result.exit_code == 2 and message in result.stderr
 
 
 def test_status_of_an_unknown_task_exits_2(env: Path) -> None:
