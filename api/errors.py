@@ -10,6 +10,7 @@ from api.schemas import ErrorBody
 from shared.errors import (
     ConfigurationError,
     Conflict,
+    InfeasibleDesign,
     InvalidInput,
     NotFound,
     SamaraError,
@@ -23,6 +24,7 @@ STATUS_OF: tuple[tuple[type[SamaraError], int], ...] = (
     (Conflict, 409),
     (InvalidInput, 422),
     (SimulationDiverged, 422),
+    (InfeasibleDesign, 422),
     (ConfigurationError, 503),
 )
 """Most specific first: the first class an error is an instance of gives its status."""

@@ -310,7 +310,7 @@ class Coordinator:
         told_iteration = opt.iteration
         opt.tell(evaluations)
         best_weights, best_loss = opt.best()
-        failed = sum(1 for e in evaluations if e.status == "failed")
+        failed = sum(1 for e in evaluations if e.status == "failed" and not e.infeasible)
         observed = [r for r in rows.values() if r.status == "done" and r.loss is not None]
         with self.store.session() as s:
             locked = tasks.get_task(s, row.id, lock=True)

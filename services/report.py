@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 import logging
+import re
+from collections import Counter
 from pathlib import Path
 from typing import Any
 
@@ -13,6 +15,25 @@ from shared.schemas import ShapeWeights, TaskSpec
 from shared.store import Store, samples, tasks
 
 log = logging.getLogger(__name__)
+
+REASONS_SHOWN = 3
+"""Kinds of error a summary lists for the samples that gave no loss, most frequent first."""
+
+_NUMBER = re.compile(r"[-+]?\d+(?:\.\d+)?(?:e[-+]?\d+)?")
+
+
+def no_loss_reasons(rows: list[Any]) -> list[dict[str, Any]]:
+    """Why samples gave no loss: their errors grouped by kind (the text with its numbers
+    masked, so that one refusal of many designs is one kind), each with its count and the
+    first message of the kind, most frequent first."""
+    errors = [r.error for r in rows if r.status in ("diverged", "failed") and r.error]
+    first: dict[str, str] = {}
+    for error in errors:
+        first.setdefault(_NUMBER.sub("#", error), error)
+    kinds = Counter(_NUMBER.sub("#", error) for error in errors)
+    return [
+        {"samples": count, "error": first[kind]} for kind, count in kinds.most_common(REASONS_SHOWN)
+    ]
 
 
 def _loss_curve_png(rows: list[Any], path: Path) -> None:
@@ -120,6 +141,7 @@ def write_run_folder(store: Store, shapes: ShapeService, task_id: str, out: Path
         "best_sample_id": row.best_sample_id,
         "samples": counts,
         "error": row.error,
+        "no_loss_reasons": no_loss_reasons(rows),
         "files": files,
         "missing": missing,
     }

@@ -13,7 +13,8 @@ turns them into a message on stderr with exit status 2.
 - :class:`Conflict`: an operation that the resource's current state does not allow.
 - :class:`SimulationDiverged`: a flight simulation blew up; carries the reason and the step.
 - :class:`InfeasibleDesign`: a design that cannot be flown as asked (it does not fit the
-  lattice, its surface intersects itself); carries a short reason word.
+  lattice, the launch spin takes its tips past the Mach limit, its surface intersects
+  itself); carries a short reason word.
 - :class:`ConfigurationError`: settings that cannot work together.
 """
 
@@ -77,8 +78,8 @@ class SimulationDiverged(SamaraError):
 class InfeasibleDesign(SamaraError):
     """A design that cannot be flown as asked: too big for the lattice, a self-intersecting shell.
 
-    ``reason`` is a short machine-readable word (``size``, ``self-intersection``). A task
-    records such a sample as failed with the message, and its optimiser counts it as
+    ``reason`` is a short machine-readable word (``size``, ``mach``, ``self-intersection``).
+    A task records such a sample as failed with the message, and its optimiser counts it as
     infeasible, as it counts a diverged flight.
     """
 

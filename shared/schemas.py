@@ -361,6 +361,13 @@ class TrajectorySummary(Contract):
     angular_velocity: list[tuple[float, float, float]] = Field(default_factory=list)
 
 
+INFEASIBLE_METRIC = "infeasible"
+"""The metric (1.0) of a sample refused as an :class:`~shared.errors.InfeasibleDesign`: its
+status is ``failed`` and its error the reason, yet like a diverged flight it tells about the
+design, not about the system; optimisers see it as infeasible and the task's failure count
+leaves it out."""
+
+
 class SampleResult(Contract):
     """What a worker reports for one sample."""
 

@@ -82,8 +82,16 @@ def _human_summary(summary: dict[str, Any], out: Path) -> str:
     lines = [
         f"task {summary['task_id']}: {summary['status']} after {summary['iterations']} iterations",
         f"best loss {summary['best_loss']}",
-        f"files in {out}:",
     ]
+    reasons = summary["no_loss_reasons"]
+    if reasons:
+        total = sum(summary["samples"].get(k, 0) for k in ("diverged", "failed"))
+        lead = "no sample gave a loss" if summary["best_loss"] is None else "samples without a loss"
+        lines.append(f"{lead} ({total}); the most frequent reasons:")
+        lines += [f"  {r['samples']} × {r['error']}" for r in reasons]
+    if summary["error"]:
+        lines.append(f"task error: {summary['error']}")
+    lines.append(f"files in {out}:")
     lines += [f"  {name}: {path}" for name, path in summary["files"].items()]
     lines += [f"  (no {name}: {why})" for name, why in summary["missing"].items()]
     return "\n".join(lines)

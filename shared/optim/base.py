@@ -13,7 +13,8 @@ Invariants:
 - ``ask`` is only called when the previous batch has been told completely; calling it twice
   in a row returns the same batch (the pending batch is part of the state).
 - ``tell`` accepts failed and diverged evaluations (``loss`` None); an optimiser redraws or
-  skips them by its own policy, never crashes on them.
+  skips them by its own policy, never crashes on them. An :attr:`Evaluation.infeasible` one
+  (diverged, or refused as an infeasible design) is a fact about its design.
 - ``state_dict`` captures everything, RNG included: ``from_state(spec, opt.state_dict())``
   asks exactly what ``opt`` would have asked next. The state is plain JSON (no pickle).
 - Every weight vector an optimiser asks for lies inside its weight mode's bounds.
@@ -30,7 +31,7 @@ from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
-from shared.schemas import InitialCondition, ShapeWeights, TaskSpec
+from shared.schemas import INFEASIBLE_METRIC, InitialCondition, ShapeWeights, TaskSpec
 
 SampleRole = Literal["center", "probe"]
 
@@ -55,6 +56,14 @@ class Evaluation:
     status: Literal["done", "diverged", "failed"]
     loss: float | None = None
     metrics: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def infeasible(self) -> bool:
+        """The design cannot be flown as asked: its flight diverged, or it was refused as an
+        :class:`~shared.errors.InfeasibleDesign` (status failed, ``INFEASIBLE_METRIC`` set).
+        Such a sample has no loss, like any failed one, but it is not a failure of the
+        system: a task's failure budget does not count it."""
+        return self.status == "diverged" or bool(self.metrics.get(INFEASIBLE_METRIC))
 
 
 class Optimizer(ABC):

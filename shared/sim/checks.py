@@ -1,4 +1,4 @@
-"""Divergence detection: when a simulation has blown up, and the launch-speed refusal."""
+"""Divergence detection: when a simulation has blown up; the launch-speed and size refusals."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from shared.errors import InvalidInput, SimulationDiverged
+from shared.errors import InfeasibleDesign, InvalidInput, SimulationDiverged
 from shared.schemas import InitialCondition, SimulationSpec
 from shared.sim.units import LatticeUnits
 
@@ -34,7 +34,10 @@ DEFAULT_LIMITS = DivergenceLimits()
 def check_launch(
     initial: InitialCondition, spec: SimulationSpec, radius_m: float, omega0: np.ndarray
 ) -> None:
-    """Refuse a launch whose speed (or spin tip speed) starts above the Mach limit."""
+    """Refuse a launch whose speed starts above the Mach limit (:class:`InvalidInput`: α
+    alone is at fault), or whose spin takes the seed's tips past it (:class:`InfeasibleDesign`
+    ``mach``: the tip speed of a given angular momentum depends on the design's inertia and
+    radius, so another design may fly the same launch)."""
     units = LatticeUnits.from_spec(spec)
     speed = float(np.linalg.norm(initial.velocity))
     mach = units.mach(speed)
@@ -47,10 +50,53 @@ def check_launch(
         )
     tip = float(np.linalg.norm(omega0)) * radius_m
     if units.mach(speed + tip) > spec.mach_limit:
-        raise InvalidInput(
+        raise InfeasibleDesign(
+            "mach",
             f"launch spin gives a tip speed of {tip:.3g} m/s (Mach "
             f"{units.mach(speed + tip):.3f} with the launch speed), above the Mach limit "
             f"{spec.mach_limit}; lower the angular momentum"
+        )
+
+
+FIT_MARGIN_CELLS = 2.0
+"""Cells the seed keeps from the lattice's border layer, at any orientation. The border
+cells take their pulls from outside the domain as the far-field equilibrium; a cut link
+joins two nodes within one cell of the surface, and each of them pulls from its neighbours
+one cell further out. Two cells keep every cut cell and every cell it pulls from off the
+border layer, so no wall link ever reads the imposed far field directly."""
+
+
+def fit_half_width(n: int) -> float:
+    """Cells from the centre of mass (``grid_center``) to the nearest border node of an n³
+    lattice: (n − 2)/2 for odd n (the centre sits half a cell past the middle node),
+    (n − 1)/2 for even n."""
+    return (n - 2) / 2.0 if n % 2 else (n - 1) / 2.0
+
+
+def smallest_fitting_grid(radius_cells: float, n: int) -> int:
+    """The smallest lattice edge ≥ n on which a seed of this radius (cells) fits."""
+    while fit_half_width(n) - FIT_MARGIN_CELLS < radius_cells:
+        n += 1
+    return n
+
+
+def check_fit(radius_m: float, spec: SimulationSpec) -> None:
+    """Refuse a seed that could reach the lattice's border layer (:class:`InfeasibleDesign`).
+
+    The grid travels with the seed's centre of mass and the seed turns freely during the
+    flight, so what must fit is its radius about the centre of mass (every orientation
+    sweeps the same ball), not its extent at launch: radius + FIT_MARGIN_CELLS must not
+    exceed :func:`fit_half_width`.
+    """
+    radius = radius_m / spec.dx
+    room = fit_half_width(spec.grid) - FIT_MARGIN_CELLS
+    if radius > room:
+        raise InfeasibleDesign(
+            "size",
+            f"the seed does not fit the lattice: it reaches {radius:.1f} cells from its centre "
+            f"of mass, and a {spec.grid}³ lattice leaves {room:.1f} ({fit_half_width(spec.grid):.1f} "
+            f"to its border less a {FIT_MARGIN_CELLS:g}-cell margin); it needs a grid of at "
+            f"least {smallest_fitting_grid(radius, spec.grid)} cells, or a smaller seed",
         )
 
 

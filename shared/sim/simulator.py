@@ -23,6 +23,7 @@ from shared.sim.checks import (
     DEFAULT_LIMITS,
     DivergenceLimits,
     check_body,
+    check_fit,
     check_lattice,
     check_launch,
 )
@@ -84,7 +85,8 @@ def simulate(
     options: RunOptions | None = None,
     vein: np.ndarray | None = None,
 ) -> Trajectory:
-    """Simulate one flight; raises :class:`SimulationDiverged` (reason, step) on blow-up.
+    """Simulate one flight; raises :class:`SimulationDiverged` (reason, step) on blow-up and
+    :class:`InfeasibleDesign` for a seed too big for the lattice.
 
     ``mesh`` is in template units (scaled by ``spec.cells_per_unit`` cells per unit), ``nut``
     (3,) the nut position in the same units, ``vein`` as in :class:`FlightItem`.
@@ -106,8 +108,9 @@ def simulate_batch(
     """Simulate B flights (shared spec) with the same kernels, one launch per stage.
 
     Returns one entry per item: its Trajectory, or the SimulationDiverged that stopped it
-    (the others go on). A launch above the Mach limit is refused for the whole batch
-    (:class:`InvalidInput`) before anything runs.
+    (the others go on). Before anything runs, the whole batch is refused for a seed that
+    does not fit the lattice (:class:`InfeasibleDesign`, see ``checks.check_fit``) or a
+    launch above the Mach limit (:class:`InvalidInput`).
     """
     opts = options or RunOptions()
     flights = [FlightItem(*it) for it in items]
@@ -159,6 +162,7 @@ class _BatchRun:
         )
         self.omega = self.bodies.angular_velocity(self.inertia)
         for b, f in enumerate(flights):
+            check_fit(self.radius[b], spec)
             check_launch(f.initial, spec, self.radius[b], self.omega[b])
         self.center = grid_center(self.n)
         self.params = np.zeros((self.batch, PARAMS_WIDTH), np.float32)

@@ -41,7 +41,8 @@ class TaskRow(Base):
     """The budget: iterations the optimiser runs."""
     iteration_started_at: Mapped[float | None] = mapped_column(Float, nullable=True)
     failures: Mapped[int] = mapped_column(Integer, default=0)
-    """Samples of this task that ended ``failed`` (diverged ones are data, not failures)."""
+    """Samples of this task that ended ``failed`` (diverged ones and infeasible designs are
+    data, not failures)."""
     best_loss: Mapped[float | None] = mapped_column(Float, nullable=True)
     best_weights: Mapped[dict[str, Any] | None] = mapped_column(JsonColumn, nullable=True)
     best_sample_id: Mapped[str | None] = mapped_column(String(ID_LENGTH), nullable=True)

@@ -8,6 +8,7 @@ the task spec.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
@@ -19,7 +20,7 @@ from shared.tasks.sampling import fixed_box, symmetric_box
 from shared.tasks.terms import check_terms, evaluate_terms, weighted_sum
 
 SHORT_FLIGHT_STEPS = 10_000
-"""Lattice steps of the descent, spin and boomerang tasks (1 s at dt = 1e-4 s)."""
+"""Lattice steps of the descent and spin tasks (1 s at dt = 1e-4 s)."""
 LONG_FLIGHT_STEPS = 40_000
 """Lattice steps of the distance task (4 s)."""
 RELEASE_EULER_HALF_WIDTH = 0.005
@@ -28,8 +29,16 @@ THROW_EULER_HALF_WIDTH = 0.6
 """rad: each Euler angle of the distance throw is uniform in ±this (Sec. 9.3)."""
 THROW_VELOCITY = (10.0, 0.0, 0.0)
 """m/s: the distance task's launch along +x (Sec. 9.3)."""
-BOOMERANG_VELOCITY = (5.0, 0.0, 10.0)
-"""m/s: the boomerang task's launch (Sec. 9.4)."""
+BOOMERANG_STEPS = 8_000
+"""Lattice steps of the boomerang task (0.8 s), as the public code flies it (the paper's
+text says 10,000)."""
+BOOMERANG_EULER = (math.pi / 2, 0.0, 0.0)
+"""rad: the boomerang's launch pose, Rx(π/2): the template's y axis (a wing's span) turns
+vertical and its plane becomes the x–z plane, so the spin about +y is about the plane's
+normal, the axis of largest inertia (the public code's launch)."""
+BOOMERANG_VELOCITY = (5.0, 0.0, 2.5)
+"""m/s: the boomerang task's launch, the public code's (0.1, 0, 0.05) lattice units at the
+default units (the paper's text says (5, 0, 10))."""
 BOOMERANG_ANGULAR_MOMENTUM_LATTICE = 1e3
 """The boomerang's angular momentum about +y, in lattice units (Sec. 9.4)."""
 
@@ -47,7 +56,9 @@ def _throw_alpha(_: SimulationSpec) -> AlphaDistribution:
 def _boomerang_alpha(simulation: SimulationSpec) -> AlphaDistribution:
     spin = BOOMERANG_ANGULAR_MOMENTUM_LATTICE * LatticeUnits.from_spec(simulation).angular_momentum
     return AlphaDistribution(
-        velocity=fixed_box(BOOMERANG_VELOCITY), angular_momentum=fixed_box((0.0, spin, 0.0))
+        euler=fixed_box(BOOMERANG_EULER),
+        velocity=fixed_box(BOOMERANG_VELOCITY),
+        angular_momentum=fixed_box((0.0, spin, 0.0)),
     )
 
 
@@ -128,10 +139,11 @@ TASKS: dict[str, DesignTask] = {
     ),
     "boomerang": DesignTask(
         "boomerang",
-        "come back: distance from the start's vertical axis at the end (Sec. 9.4)",
-        SHORT_FLIGHT_STEPS,
+        "come back: thrown upright and spinning, the change of the distance from the "
+        "start's vertical axis over the second half of the flight (Sec. 9.4)",
+        BOOMERANG_STEPS,
         _boomerang_alpha,
-        _terms(("axis_distance", 1.0)),
+        _terms(("axis_distance_second_half", 1.0)),
     ),
     "custom": DesignTask(
         "custom",

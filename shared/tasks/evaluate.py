@@ -1,9 +1,12 @@
 """One sample, end to end: library → Exp* → flight → loss, metrics and a short trajectory.
 
 This is what a worker runs for every job. A flight that blows up is a result (status
-``diverged`` with the reason), as is a sample that cannot be built from its payload (status
-``failed``: an unknown seed, a malformed library, a launch the simulator refuses); neither
-raises. Anything else (a bug, memory) propagates, so that the job system retries it.
+``diverged`` with the reason), as is a design that cannot be flown as asked (status
+``failed`` with the :class:`~shared.errors.InfeasibleDesign` message and the metric
+``INFEASIBLE_METRIC``: too big for the lattice, a self-intersecting shell) and a sample that
+cannot be built from its payload (status ``failed``: an unknown seed, a malformed library, a
+launch the simulator refuses); none raises. Anything else (a bug, memory) propagates, so
+that the job system retries it.
 """
 
 from __future__ import annotations
@@ -16,8 +19,14 @@ from typing import Any
 
 import numpy as np
 
-from shared.errors import InvalidInput, SamaraError, SimulationDiverged
-from shared.schemas import DesignPoint, SampleResult, SampleSpec, TrajectorySummary
+from shared.errors import InfeasibleDesign, InvalidInput, SamaraError, SimulationDiverged
+from shared.schemas import (
+    INFEASIBLE_METRIC,
+    DesignPoint,
+    SampleResult,
+    SampleSpec,
+    TrajectorySummary,
+)
 from shared.sim.trajectory import Trajectory
 from shared.tasks.catalog import get_task
 
@@ -133,6 +142,10 @@ def evaluate_sample(
         mark = lap("simulate", mark)
     except SimulationDiverged as exc:
         return outcome("diverged", error=str(exc), metrics={"diverged_step": float(exc.step)})
+    except InfeasibleDesign as exc:
+        return outcome(
+            "failed", error=f"{type(exc).__name__}: {exc}", metrics={INFEASIBLE_METRIC: 1.0}
+        )
     except SamaraError as exc:
         return outcome("failed", error=f"{type(exc).__name__}: {exc}")
     loss = task.loss(trajectory, spec.loss.terms)

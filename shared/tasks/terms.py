@@ -49,6 +49,13 @@ def _final_tilt(tr: Trajectory) -> float:
     return float(np.arccos(cos_tilt))
 
 
+def _axis_distance_second_half(tr: Trajectory) -> float:
+    # the position halfway through the flight, interpolated between the recorded samples
+    half = 0.5 * float(tr.t[0] + tr.t[-1])
+    x, y = (float(np.interp(half, tr.t, tr.position[:, k])) for k in (0, 1))
+    return float(np.hypot(tr.position[-1, 0], tr.position[-1, 1]) - np.hypot(x, y))
+
+
 def _path_length(tr: Trajectory) -> float:
     return float(np.linalg.norm(np.diff(tr.position, axis=0), axis=1).sum())
 
@@ -78,6 +85,12 @@ _TERMS: tuple[Term, ...] = (
         "m",
         "horizontal distance of the end from the start's vertical axis",
         lambda tr: float(np.hypot(tr.position[-1, 0], tr.position[-1, 1])),
+    ),
+    Term(
+        "axis_distance_second_half",
+        "m",
+        "distance from the start's vertical axis at the end minus that halfway through",
+        _axis_distance_second_half,
     ),
     Term(
         "start_distance",

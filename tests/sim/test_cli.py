@@ -4,12 +4,15 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+import pytest
 from typer.testing import CliRunner
 
 from services.cli import _assemble
 from services.cli.apps import app
+from shared.errors import SimulationDiverged
 from shared.shapes.mesh_io import save_mesh
 from shared.sim.testing import flat_disk
 from shared.sim.trajectory import Trajectory
@@ -140,7 +143,7 @@ def test_bench_lbm_prints_one_json_object(taichi_cpu: str) -> None:
             "bench",
             "lbm",
             "--grid",
-            "12",
+            "28",
             "--steps",
             "5",
             "--repeats",
@@ -154,5 +157,64 @@ def test_bench_lbm_prints_one_json_object(taichi_cpu: str) -> None:
     payload = json.loads(result.stdout)
     for key in ("mlups", "ms_per_step", "grid", "batch", "bytes_per_cell"):
         assert key in payload
-    assert payload["grid"] == 12 and payload["batch"] == 2 and payload["bytes_per_cell"] <= 64
+    assert payload["grid"] == 28 and payload["batch"] == 2 and payload["bytes_per_cell"] <= 64
     assert np.isfinite(payload["mlups"]) and payload["mlups"] > 0
+    assert payload["steps_run"] == [5, 5] and payload["diverged"] == []
+
+
+def test_bench_lbm_counts_the_steps_a_diverged_flight_really_ran(
+    monkeypatch: pytest.MonkeyPatch, taichi_cpu: str
+) -> None:
+    """The second flight of the batch (pitched by 0.01 rad) is stopped at step 20 of 60:
+    it is reported, and MLUPS counts 60 + 20 steps of lattice, not 2 × 60."""
+    import shared.sim.simulator as simulator
+
+    real_check = simulator.check_body
+
+    def stop_the_pitched_one_at_20(*args: Any, **kwargs: Any) -> SimulationDiverged | None:
+        rotation, step = args[2], args[4]
+        if step >= 20 and rotation[0, 2] > 0.005:
+            return SimulationDiverged("runaway", step, "forced by the test")
+        return real_check(*args, **kwargs)
+
+    monkeypatch.setattr(simulator, "check_body", stop_the_pitched_one_at_20)
+    # 28³: the smallest lattice the bench's wing (10.6 cells from its centre) fits
+    argv = ["bench", "lbm", "--grid", "28", "--steps", "60", "--repeats", "1", "--batch", "2"]
+    result = runner.invoke(app, [*argv, "--json"])
+    assert result.exit_code == 0, result.output
+    payload = json.loads(result.stdout)
+    assert payload["steps"] == 60 and payload["steps_run"] == [60, 20]
+    assert [(d["flight"], d["step"], d["reason"]) for d in payload["diverged"]] == [
+        (1, 20, "runaway")
+    ]
+    wall = payload["wall_seconds"][0]
+    assert payload["mlups"] == pytest.approx(28**3 * 80 / wall / 1e6)
+    assert payload["ms_per_step"] == pytest.approx(wall / 60 * 1e3)
+
+
+def test_a_seed_that_does_not_fit_is_refused_with_both_sizes(
+    tmp_path: Path, taichi_cpu: str
+) -> None:
+    """The built-in single wing reaches 8.7 cells from its centre of mass; 12³ leaves 3.5."""
+    out = tmp_path / "t.npz"
+    argv = ["--library", "builtin", "--weights", "single_wing=1", "--grid", "12"]
+    result = runner.invoke(app, ["simulate", *argv, "--steps", "5", "--out", str(out)])
+    assert result.exit_code == 2 and not out.exists()
+    assert "does not fit" in result.stderr and "8.7 cells" in result.stderr
+    assert "12³" in result.stderr and "leaves 3.5" in result.stderr
+    mesh = tmp_path / "disk.ply"
+    save_mesh(flat_disk(2.0), mesh)  # 6 cells
+    bench = ["bench", "lbm", "--mesh", str(mesh), "--grid", "12", "--steps", "5", "--json"]
+    refused = runner.invoke(app, bench)
+    assert refused.exit_code == 2 and refused.stdout == ""
+    assert "does not fit" in refused.stderr and "6.0 cells" in refused.stderr
+
+
+def test_a_valid_blend_too_big_for_41_cubed_is_refused(tmp_path: Path, seeds_dir: Path) -> None:
+    """seed70=1,seed20=1 is a valid arbitrary point and reaches 21 cells (41³ leaves 17.5)."""
+    natural = str(seeds_dir / "natural5000")
+    argv = ["--library", natural, "--weights", "seed70=1,seed20=1", "--steps", "5"]
+    result = runner.invoke(app, ["simulate", *argv, "--out", str(tmp_path / "t.npz")])
+    assert result.exit_code == 2
+    assert "does not fit" in result.stderr and "21.0 cells" in result.stderr
+    assert "41³" in result.stderr
