@@ -53,7 +53,8 @@ def _loss_curve_png(rows: list[Any], path: Path) -> None:
         ax.plot([i for i, _ in centre], [v for _, v in centre], "-o", color="C3", label="centre")
     ax.set_xlabel("iteration")
     ax.set_ylabel("loss")
-    ax.legend(loc="best")
+    if probes or centre:  # a run without a single loss has nothing to label
+        ax.legend(loc="best")
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)

@@ -68,3 +68,23 @@ def test_submit_to_an_unreachable_server_exits_2(env: Path, tmp_path: Path) -> N
         ],
     )
     assert result.exit_code == 2 and result.stdout == "" and "cannot reach" in result.stderr
+
+
+def test_a_run_whose_samples_all_fail_says_why(env: Path, tmp_path: Path) -> None:
+    """Every design is too big for 12³: each sample is refused as infeasible, which is no
+    failure of the task (max_failures 0 holds), and the console names the reason."""
+    task = tmp_path / "too-small.yaml"
+    task.write_text(
+        "kind: spin\nlibrary: builtin\nbases: [single_wing, ribbon]\nmax_failures: 0\n"
+        "simulation: {grid: 12, steps: 20, record_every: 10}\n"
+        "optimizer: {kind: random, iterations: 2, probes: 2}\n"
+    )
+    result = runner.invoke(app, ["run", str(task), "--out", str(tmp_path / "out")])
+    assert result.exit_code == 0, result.output
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summary["status"] == "done" and set(summary["samples"]) == {"failed"}
+    failed = summary["samples"]["failed"]
+    assert [r["samples"] for r in summary["no_loss_reasons"]] == [failed]
+    assert "best loss None" in result.stdout
+    assert f"no sample gave a loss ({failed})" in result.stdout
+    assert f"{failed} × InfeasibleDesign: the seed does not fit the lattice" in result.stdout

@@ -15,7 +15,7 @@ def test_steps_per_task() -> None:
         kind: get_task(kind).default_simulation.steps
         for kind in ("descent", "spin", "distance", "boomerang")
     }
-    assert steps == {"descent": 10_000, "spin": 10_000, "distance": 40_000, "boomerang": 10_000}
+    assert steps == {"descent": 10_000, "spin": 10_000, "distance": 40_000, "boomerang": 8_000}
 
 
 def test_release_and_throw_distributions() -> None:
@@ -32,7 +32,9 @@ def test_boomerang_spin_follows_the_lattice_units() -> None:
     spin = task.default_alpha.angular_momentum.low[1]
     # 1e3 lattice units = 1e3 · ρ dx⁵ / dt ≈ 4.0e-5 kg·m²/s at the defaults (DESIGN §6).
     assert spin == pytest.approx(4.03e-5, rel=1e-3)
-    assert task.default_alpha.velocity.low == (5.0, 0.0, 10.0)
+    # the public code's launch: (0.1, 0, 0.05) lattice units = (5, 0, 2.5) m/s, upright
+    assert task.default_alpha.velocity.low == (5.0, 0.0, 2.5)
+    assert task.default_alpha.euler.low == task.default_alpha.euler.high == (np.pi / 2, 0, 0)
     coarse = SimulationSpec(dx=0.01)
     assert task.alpha_for(coarse).angular_momentum.low[1] == pytest.approx(32 * spin)
 

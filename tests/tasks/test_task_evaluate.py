@@ -10,6 +10,7 @@ import pytest
 from shared.errors import SimulationDiverged
 from shared.optim import Evaluation, make_optimizer, restore_optimizer
 from shared.schemas import (
+    INFEASIBLE_METRIC,
     InitialCondition,
     LossSpec,
     SampleSpec,
@@ -130,3 +131,88 @@ def test_design_points_rebuild_their_meshes() -> None:
     np.testing.assert_allclose(nut, cage.nut, atol=1e-12)
     result = evaluate_sample(_spec(design=DesignPoint(space="ffd", params={"cage_size": 1.0})))
     assert result.status == "failed" and "bad parameters" in (result.error or "")
+
+
+@needs_builtin
+def test_a_design_too_big_for_the_lattice_fails_as_infeasible() -> None:
+    """On 12³ (3.5 cells of room) the built-in wings are refused before they fly: the sample
+    is failed with the refusal, flagged infeasible; an unbuildable sample is not."""
+    from shared.optim.base import Sample
+
+    too_small = SimulationSpec(grid=12, steps=20, record_every=10)
+    result = evaluate_sample(_spec(simulation=too_small))
+    assert result.status == "failed" and result.loss is None
+    assert "InfeasibleDesign" in (result.error or "") and "does not fit" in (result.error or "")
+    assert result.metrics == {INFEASIBLE_METRIC: 1.0} and "simulate" not in result.timings
+    sample = Sample("it0-c", 0, "center", _spec().weights, InitialCondition())
+    told = Evaluation(sample, result.status, result.loss, result.metrics)  # type: ignore[arg-type]
+    assert told.infeasible and Evaluation(sample, "diverged").infeasible
+    unbuildable = evaluate_sample(_spec(weights=ShapeWeights(weights={"no_such_seed": 1.0})))
+    assert not Evaluation(sample, unbuildable.status, None, unbuildable.metrics).infeasible  # type: ignore[arg-type]
+
+
+def test_the_optimiser_treats_an_infeasible_sample_as_a_diverged_one() -> None:
+    """The same batch told with one probe diverged, or with it refused as infeasible, leads
+    to the same redraw and the same next iteration."""
+    spec = TaskSpec(
+        kind="spin",
+        bases=["a", "b", "c"],
+        optimizer={"iterations": 2, "probes": 3, "surrogate_steps": 5},
+    )
+    runs = []
+    for bad in (
+        {"status": "diverged"},
+        {"status": "failed", "metrics": {INFEASIBLE_METRIC: 1.0}},
+    ):
+        opt = make_optimizer(spec)
+        asked = []
+        for _ in range(3):  # the batch, the redraw of its probe 1, then iteration 1
+            batch = opt.ask()
+            asked.append([(s.key, s.weights, s.alpha) for s in batch])
+            told = [
+                Evaluation(s, **bad) if s.key == "it0-p1" else Evaluation(s, "done", float(i))  # type: ignore[arg-type]
+                for i, s in enumerate(batch)
+            ]
+            opt.tell(told)
+        runs.append((asked, opt.best()))
+    assert runs[0] == runs[1]
+    assert [key for key, _, _ in runs[0][0][1]] == ["it0-p1-r1"]
+
+
+@needs_builtin
+def test_the_boomerang_launches_upright_spinning_about_its_normal() -> None:
+    """boomerang-quick's first sample, shortened: α carries the public code's pose, the
+    span (the template's y) is vertical at step 0, the spin about +y is about the plane's
+    normal (the largest inertia), so the tips stay under the Mach limit and it flies."""
+    from pathlib import Path
+
+    from shared.schemas import LossSpec
+    from shared.shapes.seed import shoot_seed
+    from shared.sim import simulate
+    from shared.sim.rigid import mass_model
+    from shared.tasks.files import load_task_file
+
+    examples = Path(__file__).resolve().parents[2] / "examples"
+    spec = load_task_file(examples / "boomerang-quick.yaml")
+    sample = make_optimizer(spec).ask()[0]
+    assert sample.alpha.euler == (np.pi / 2, 0.0, 0.0)
+    simulation = simulation_for(spec).model_copy(update={"steps": 20, "record_every": 10})
+    payload = SampleSpec(
+        sample_id=sample.key,
+        weights=sample.weights,
+        alpha=sample.alpha,
+        simulation=simulation,
+        loss=LossSpec(kind="boomerang"),
+    )
+    result = evaluate_sample(payload)
+    assert result.status == "done", result.error
+    assert result.loss is not None and np.isfinite(result.loss)
+    seed = shoot_seed(load_library("builtin"), sample.weights)
+    traj = simulate(seed.mesh, seed.nut, sample.alpha, simulation)
+    np.testing.assert_allclose(traj.rotation[0] @ [0.0, 1.0, 0.0], [0.0, 0.0, 1.0], atol=1e-12)
+    # the world axis of the body's largest inertia is ±y, and ω at launch is close to it
+    model = mass_model(seed.mesh, seed.nut, simulation)
+    principal = np.linalg.eigh(model.inertia)[1][:, -1]
+    assert abs((traj.rotation[0] @ principal)[1]) > 0.99
+    omega = traj.angular_velocity[0]
+    assert omega[1] > 0.95 * np.linalg.norm(omega)

@@ -49,8 +49,21 @@ def test_distance_far_high_and_straight() -> None:
     assert loss == pytest.approx(-3.0 + 1.0 + 0.5)
 
 
-def test_boomerang_is_distance_from_start_axis() -> None:
-    assert get_task("boomerang").loss(flight((0.3, 0.4, 2.0))) == pytest.approx(0.5)
+def test_boomerang_is_the_change_of_axis_distance_over_the_second_half() -> None:
+    # straight out: 0.5 m from the axis at the end, 0.25 m halfway
+    assert get_task("boomerang").loss(flight((0.3, 0.4, 2.0))) == pytest.approx(0.25)
+    # out to 1 m along x by halfway (t = 0.5 s, between samples), back to 0.2 m at the end
+    t = np.array([0.0, 0.4, 0.6, 1.0])
+    x = np.array([0.0, 0.8, 1.2, 0.2])
+    back = Trajectory(
+        t=t,
+        position=np.stack([x, np.zeros(4), np.zeros(4)], axis=1),
+        rotation=np.repeat(np.eye(3)[None], 4, axis=0),
+        velocity=np.zeros((4, 3)),
+        angular_velocity=np.zeros((4, 3)),
+    )
+    assert get_task("boomerang").loss(back) == pytest.approx(0.2 - 1.0)
+    assert get_task("custom").loss(back, [LossTerm(term="axis_distance")]) == pytest.approx(0.2)
 
 
 def test_custom_is_weighted_sum_of_terms() -> None:
