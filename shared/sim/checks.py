@@ -54,7 +54,7 @@ def check_launch(
             "mach",
             f"launch spin gives a tip speed of {tip:.3g} m/s (Mach "
             f"{units.mach(speed + tip):.3f} with the launch speed), above the Mach limit "
-            f"{spec.mach_limit}; lower the angular momentum"
+            f"{spec.mach_limit}; lower the angular momentum",
         )
 
 

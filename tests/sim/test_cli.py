@@ -71,7 +71,7 @@ def test_simulate_refined_flies_the_same_time_on_a_finer_lattice(tmp_path: Path)
     flights = {}
     for refine in ("1", "2"):
         out = tmp_path / f"t{refine}.npz"
-        common = ["simulate", "--mesh", str(mesh), "--steps", "20", "--grid", "12"]
+        common = ["simulate", "--mesh", str(mesh), "--steps", "20", "--grid", "14"]
         result = runner.invoke(app, [*common, "--refine", refine, "--out", str(out), "--json"])
         assert result.exit_code == 0, result.output
         flights[refine] = (json.loads(result.stdout), Trajectory.load_npz(out))

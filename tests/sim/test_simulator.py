@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from shared.errors import InvalidInput, SimulationDiverged
+from shared.errors import InfeasibleDesign, InvalidInput, SimulationDiverged
 from shared.schemas import InitialCondition, SimulationSpec
 from shared.sim import simulate, simulate_batch
 from shared.sim.simulator import RunOptions
@@ -137,6 +137,15 @@ def test_launch_above_the_mach_limit_is_refused(taichi_cpu: str) -> None:
     spec = SimulationSpec(grid=16, steps=10)
     with pytest.raises(InvalidInput, match="Mach limit"):
         simulate(flat_disk(1.0), np.zeros(3), InitialCondition(velocity=(20.0, 0.0, 0.0)), spec)
+
+
+def test_a_launch_spin_past_the_mach_limit_makes_the_design_infeasible() -> None:
+    """The same spin is a fact about the design: the tips' speed is ω·r with ω = I⁻¹L."""
+    spec = SimulationSpec(grid=16, steps=10)
+    spin = InitialCondition(angular_momentum=(0.0, 0.0, 1e-4))  # ~2500 rad/s, tips ~37 m/s
+    with pytest.raises(InfeasibleDesign, match="tip speed") as info:
+        simulate(flat_disk(1.0), np.zeros(3), spin, spec)
+    assert info.value.reason == "mach"
 
 
 def test_divergence_is_detected_within_100_steps(taichi_cpu: str) -> None:
