@@ -90,7 +90,7 @@ def test_simulate_with_a_vein_flies_a_different_body(tmp_path: Path) -> None:
 
     mesh = tmp_path / "wing.ply"
     save_mesh(procedural_targets()["single_wing"], mesh)
-    common = ["simulate", "--mesh", str(mesh), "--steps", "30", "--grid", "24", "--json"]
+    common = ["simulate", "--mesh", str(mesh), "--steps", "30", "--grid", "28", "--json"]
     spins = {}
     for edge in (None, "+x", "-x"):
         out = tmp_path / f"t{edge}.npz"
