@@ -86,7 +86,7 @@ def simulate(
     vein: np.ndarray | None = None,
 ) -> Trajectory:
     """Simulate one flight; raises :class:`SimulationDiverged` (reason, step) on blow-up and
-    :class:`InfeasibleDesign` for a seed too big for the lattice.
+    :class:`InfeasibleDesign` for a seed too big for the lattice or spun past its Mach limit.
 
     ``mesh`` is in template units (scaled by ``spec.cells_per_unit`` cells per unit), ``nut``
     (3,) the nut position in the same units, ``vein`` as in :class:`FlightItem`.
@@ -109,8 +109,9 @@ def simulate_batch(
 
     Returns one entry per item: its Trajectory, or the SimulationDiverged that stopped it
     (the others go on). Before anything runs, the whole batch is refused for a seed that
-    does not fit the lattice (:class:`InfeasibleDesign`, see ``checks.check_fit``) or a
-    launch above the Mach limit (:class:`InvalidInput`).
+    does not fit the lattice (:class:`InfeasibleDesign`, see ``checks.check_fit``), a launch
+    above the Mach limit (:class:`InvalidInput`) or a spin that takes a seed's tips past it
+    (:class:`InfeasibleDesign`).
     """
     opts = options or RunOptions()
     flights = [FlightItem(*it) for it in items]
