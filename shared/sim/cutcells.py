@@ -198,14 +198,14 @@ class NativeCutCells(CutCellSet):
     line direction then face, slots in order of first claim, whatever the thread count."""
 
     def _setup(self, surface: Surface, slots: int, links: int) -> None:
-        from shared.sim.lattice import LINE_TABLE
+        from shared.sim import native
 
         self.verts_body = np.ascontiguousarray(surface.verts_body, np.float32)
         self.vert_batch = np.ascontiguousarray(surface.vert_batch, np.int32)
         self.faces = np.ascontiguousarray(surface.faces, np.int32)
         self.face_batch = np.ascontiguousarray(surface.face_batch, np.int32)
         self.verts_grid = np.zeros_like(self.verts_body)
-        self.lines = np.ascontiguousarray(LINE_TABLE, np.int32)
+        self.work = native.CutWork()
         self.slot = np.full(self.batch * self.n**3, -1, np.int32)
         self._grow_links(links)
         self._grow_slots(slots)
@@ -238,11 +238,11 @@ class NativeCutCells(CutCellSet):
                 self.verts_grid,
                 self.faces,
                 self.face_batch,
-                self.lines,
                 self.link_cell,
                 self.link_dir,
                 self.link_q,
                 self.threads,
+                self.work,
             ),
             lambda: len(self.link_dir),
             self._grow_links,

@@ -10,13 +10,14 @@ C-contiguous, and passed by pointer; every function here checks dtypes and sizes
 from __future__ import annotations
 
 import ctypes
+import weakref
 from pathlib import Path
 
 import numpy as np
 
 from shared.errors import ConfigurationError
 from shared.native import NativeLibrary
-from shared.sim.lattice import VELOCITIES
+from shared.sim.lattice import LINE_TABLE, VELOCITIES
 
 SOURCE_DIR = Path(__file__).resolve().parent
 """Where the C sources live."""
@@ -44,7 +45,12 @@ def _declare(lib: ctypes.CDLL) -> None:
     lib.samara_lbm_health.argtypes = [_i32, _i32, _ptr, _ptr]
     lib.samara_lbm_velocity.argtypes = [_i32, _ptr]
     lib.samara_cut_links.argtypes = [_i32, _i32, _ptr, _ptr, _ptr, _ptr, _ptr, _i32, _ptr]
-    lib.samara_cut_links.argtypes += [_ptr, _ptr, _i32, _ptr, _ptr, _ptr, _ptr, _i32]
+    lib.samara_cut_links.argtypes += [_ptr, _i32, _ptr, _ptr, _ptr, _ptr, _i32, _ptr]
+    lib.samara_cut_work_new.restype = _ptr
+    lib.samara_cut_work_new.argtypes = []
+    lib.samara_cut_work_free.restype = None
+    lib.samara_cut_work_free.argtypes = [_ptr]
+    lib.samara_cut_line.argtypes = [_i32, _ptr]
     lib.samara_cut_slots.argtypes = [_i32, _i32, _ptr, _ptr, _ptr, _ptr, _i32, _i32, _ptr]
     lib.samara_cut_slots.argtypes += [_ptr, _ptr, _ptr]
     # The C velocity table must be the Python one: cut masks index it bit by bit.
@@ -53,6 +59,12 @@ def _declare(lib: ctypes.CDLL) -> None:
         lib.samara_lbm_velocity(i, out.ctypes.data)
         if tuple(int(v) for v in out) != c:
             raise ConfigurationError(f"native velocity {i} is {tuple(out)}, expected {c}")
+    # The C line table is compiled in (its projections fold); it must be the Python one.
+    row = np.zeros(7, np.int32)
+    for li, line in enumerate(LINE_TABLE):
+        lib.samara_cut_line(li, row.ctypes.data)
+        if tuple(int(v) for v in row) != line:
+            raise ConfigurationError(f"native line {li} is {tuple(row)}, expected {line}")
 
 
 LIBRARY = NativeLibrary(
@@ -174,6 +186,19 @@ class LatticeArgs:
         )
 
 
+class CutWork:
+    """The cut-link kernel's buffers (C-owned), kept from step to step so that a step
+    allocates nothing once they have grown; freed with this object."""
+
+    def __init__(self) -> None:
+        lib = LIBRARY.load()
+        handle = lib.samara_cut_work_new()
+        if not handle:
+            raise MemoryError("native cut-link kernel could not allocate its work buffers")
+        self.handle = int(handle)
+        weakref.finalize(self, lib.samara_cut_work_free, self.handle)
+
+
 def cut_links(
     n: int,
     verts_body: np.ndarray,
@@ -183,11 +208,11 @@ def cut_links(
     verts_grid: np.ndarray,
     faces: np.ndarray,
     face_batch: np.ndarray,
-    lines: np.ndarray,
     link_cell: np.ndarray,
     link_dir: np.ndarray,
     link_q: np.ndarray,
     threads: int | None,
+    work: CutWork,
 ) -> int:
     """Place the vertices and find every cut link; returns the number found (written only
     up to the capacity ``len(link_dir)``: a larger count means grow and call again)."""
@@ -205,13 +230,13 @@ def cut_links(
         len(faces),
         _p(faces, np.int32),
         _p(face_batch, np.int32),
-        _p(lines, np.int32, 13 * 7),
         cap,
         _p(link_cell, np.int32, 4 * cap),
         _p(link_dir, np.int32),
         _p(link_q, np.float32, cap),
         ctypes.byref(found),
         int(threads or 0),
+        work.handle,
     )
     _ok(status, "cut-link")
     return int(found.value)

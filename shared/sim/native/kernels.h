@@ -21,10 +21,17 @@ int samara_lbm_walls_f32(int nb, int n, const float *src32, const float *src16, 
                          const int *slot_mask, const float *slot_q, float tau, float smag,
                          float p_scale, int periodic, int threads, double *wall_load);
 
+/* The cut-link kernel's buffers, kept from call to call (samara_cut_work_new/free). */
+typedef struct samara_cut_work samara_cut_work;
+
+samara_cut_work *samara_cut_work_new(void);
+void samara_cut_work_free(samara_cut_work *work);
+int samara_cut_line(int li, int *out);
 int samara_cut_links(int n, int n_verts, const float *verts_body, const int *vert_batch,
                      const float *rot, const float *params, float *verts_grid, int n_faces,
-                     const int *faces, const int *face_batch, const int *lines, int capacity,
-                     int *link_cell, int *link_dir, float *link_q, int *n_links, int threads);
+                     const int *faces, const int *face_batch, int capacity, int *link_cell,
+                     int *link_dir, float *link_q, int *n_links, int threads,
+                     samara_cut_work *work);
 int samara_cut_slots(int n, int n_links, const int *link_cell, const int *link_dir,
                      const float *link_q, int *slot, int prev_slots, int capacity,
                      int *slot_cell, int *slot_mask, float *slot_q, int *n_slots);
