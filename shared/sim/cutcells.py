@@ -205,8 +205,19 @@ class NativeCutCells(CutCellSet):
         self.faces = np.ascontiguousarray(surface.faces, np.int32)
         self.face_batch = np.ascontiguousarray(surface.face_batch, np.int32)
         self.verts_grid = np.zeros_like(self.verts_body)
-        self.work = native.CutWork()
+        self.rot = np.zeros((self.batch, 3, 3), np.float32)
         self.slot = np.full(self.batch * self.n**3, -1, np.int32)
+        self.args = native.CutArgs(
+            self.n,
+            self.batch,
+            self.verts_body,
+            self.vert_batch,
+            self.verts_grid,
+            self.faces,
+            self.face_batch,
+            self.rot,
+            self.threads,
+        )
         self._grow_links(links)
         self._grow_slots(slots)
 
@@ -214,6 +225,7 @@ class NativeCutCells(CutCellSet):
         self.link_cell = np.zeros((links, 4), np.int32)
         self.link_dir = np.zeros(links, np.int32)
         self.link_q = np.zeros(links, np.float32)
+        self.args.bind_links(self.link_cell, self.link_dir, self.link_q)
 
     def _grow_slots(self, slots: int) -> None:
         slots = min(slots, self.batch * self.n**3)
@@ -222,45 +234,19 @@ class NativeCutCells(CutCellSet):
         self.slot_q = np.zeros((slots, 27), np.float32)
         self.slot[:] = -1
         self.n_slots = 0
+        self.args.bind_slots(self.slot, self.slot_cell, self.slot_mask, self.slot_q)
 
     def update(self, rotations: np.ndarray, params: object) -> None:
-        from shared.sim import native
-
-        rot = np.ascontiguousarray(rotations, np.float32)
+        self.rot[...] = rotations
         par = np.ascontiguousarray(params, np.float32)
         found = _within_capacity(
-            lambda: native.cut_links(
-                self.n,
-                self.verts_body,
-                self.vert_batch,
-                rot,
-                par,
-                self.verts_grid,
-                self.faces,
-                self.face_batch,
-                self.link_cell,
-                self.link_dir,
-                self.link_q,
-                self.threads,
-                self.work,
-            ),
+            lambda: self.args.links(par),
             lambda: len(self.link_dir),
             self._grow_links,
             "cut-link",
         )
         used = _within_capacity(
-            lambda: native.cut_slots(
-                self.n,
-                found,
-                self.link_cell,
-                self.link_dir,
-                self.link_q,
-                self.slot,
-                self.n_slots,
-                self.slot_cell,
-                self.slot_mask,
-                self.slot_q,
-            ),
+            lambda: self.args.slots(found, self.n_slots),
             lambda: len(self.slot_mask),
             self._grow_slots,
             "cut-cell",

@@ -186,91 +186,107 @@ class LatticeArgs:
         )
 
 
-class CutWork:
-    """The cut-link kernel's buffers (C-owned), kept from step to step so that a step
-    allocates nothing once they have grown; freed with this object."""
+class CutArgs:
+    """One surface's arguments to the cut-cell kernels, checked and bound once (as for
+    :class:`LatticeArgs`: the checks cost more than a cut-cell update may spend in Python);
+    :meth:`bind_links` and :meth:`bind_slots` again whenever those arrays are replaced. Owns
+    the cut-link kernel's C work buffers, kept from step to step so that a step allocates
+    nothing once they have grown.
 
-    def __init__(self) -> None:
+    ``rot`` (B, 3, 3) float32 is read at every :meth:`links`: the caller writes this step's
+    rotations into it.
+    """
+
+    def __init__(
+        self,
+        n: int,
+        batch: int,
+        verts_body: np.ndarray,
+        vert_batch: np.ndarray,
+        verts_grid: np.ndarray,
+        faces: np.ndarray,
+        face_batch: np.ndarray,
+        rot: np.ndarray,
+        threads: int | None,
+    ) -> None:
         lib = LIBRARY.load()
-        handle = lib.samara_cut_work_new()
-        if not handle:
+        self._cut_links, self._cut_slots = lib.samara_cut_links, lib.samara_cut_slots
+        work = lib.samara_cut_work_new()
+        if not work:
             raise MemoryError("native cut-link kernel could not allocate its work buffers")
-        self.handle = int(handle)
-        weakref.finalize(self, lib.samara_cut_work_free, self.handle)
+        self._work = int(work)
+        weakref.finalize(self, lib.samara_cut_work_free, self._work)
+        self.n, self.batch, self.threads = int(n), int(batch), int(threads or 0)
+        nv, nf = len(verts_body), len(faces)
+        # the arrays stay referenced here: the bound pointers are theirs
+        self._arrays: tuple[np.ndarray, ...] = (verts_body, vert_batch, verts_grid, faces)
+        self._arrays += (face_batch, rot)
+        self._verts = (
+            nv,
+            _p(verts_body, np.float32, 3 * nv),
+            _p(vert_batch, np.int32, nv),
+            _p(rot, np.float32, 9 * self.batch),
+        )
+        self._faces = (
+            _p(verts_grid, np.float32, 3 * nv),
+            nf,
+            _p(faces, np.int32, 3 * nf),
+            _p(face_batch, np.int32, nf),
+        )
+        self._params: tuple[np.ndarray | None, int] = (None, 0)
+        self._count = ctypes.c_int(0)
+        self._count_ref = ctypes.byref(self._count)
+        self._links: tuple[int, ...] = ()
+        self._slots: tuple[int, ...] = ()
 
+    def bind_links(self, link_cell: np.ndarray, link_dir: np.ndarray, link_q: np.ndarray) -> None:
+        """The cut-link arrays; their capacity is ``len(link_dir)``."""
+        cap = len(link_dir)
+        self._link_arrays = (link_cell, link_dir, link_q)
+        self._links = (
+            cap,
+            _p(link_cell, np.int32, 4 * cap),
+            _p(link_dir, np.int32, cap),
+            _p(link_q, np.float32, cap),
+        )
 
-def cut_links(
-    n: int,
-    verts_body: np.ndarray,
-    vert_batch: np.ndarray,
-    rot: np.ndarray,
-    params: np.ndarray,
-    verts_grid: np.ndarray,
-    faces: np.ndarray,
-    face_batch: np.ndarray,
-    link_cell: np.ndarray,
-    link_dir: np.ndarray,
-    link_q: np.ndarray,
-    threads: int | None,
-    work: CutWork,
-) -> int:
-    """Place the vertices and find every cut link; returns the number found (written only
-    up to the capacity ``len(link_dir)``: a larger count means grow and call again)."""
-    lib = LIBRARY.load()
-    found = ctypes.c_int(0)
-    cap = len(link_dir)
-    status = lib.samara_cut_links(
-        n,
-        len(verts_body),
-        _p(verts_body, np.float32),
-        _p(vert_batch, np.int32),
-        _p(rot, np.float32),
-        _p(params, np.float32),
-        _p(verts_grid, np.float32, verts_body.size),
-        len(faces),
-        _p(faces, np.int32),
-        _p(face_batch, np.int32),
-        cap,
-        _p(link_cell, np.int32, 4 * cap),
-        _p(link_dir, np.int32),
-        _p(link_q, np.float32, cap),
-        ctypes.byref(found),
-        int(threads or 0),
-        work.handle,
-    )
-    _ok(status, "cut-link")
-    return int(found.value)
+    def bind_slots(
+        self, slot: np.ndarray, slot_cell: np.ndarray, slot_mask: np.ndarray, slot_q: np.ndarray
+    ) -> None:
+        """The dense slot index (B·n³,) and the slot arrays; their capacity is
+        ``len(slot_mask)``."""
+        cap = len(slot_mask)
+        self._slot_arrays = (slot, slot_cell, slot_mask, slot_q)
+        self._slots = (
+            _p(slot, np.int32, self.batch * self.n**3),
+            cap,
+            _p(slot_cell, np.int32, 4 * cap),
+            _p(slot_mask, np.int32, cap),
+            _p(slot_q, np.float32, 27 * cap),
+        )
 
+    def links(self, params: np.ndarray) -> int:
+        """Place the vertices and find every cut link; returns the number found (written
+        only up to the capacity: a larger count means grow, bind and call again)."""
+        if params is not self._params[0]:
+            self._params = (params, _p(params, np.float32, 12 * self.batch))
+        status = self._cut_links(
+            self.n,
+            *self._verts,
+            self._params[1],
+            *self._faces,
+            *self._links,
+            self._count_ref,
+            self.threads,
+            self._work,
+        )
+        _ok(status, "cut-link")
+        return self._count.value
 
-def cut_slots(
-    n: int,
-    n_links: int,
-    link_cell: np.ndarray,
-    link_dir: np.ndarray,
-    link_q: np.ndarray,
-    slot: np.ndarray,
-    prev_slots: int,
-    slot_cell: np.ndarray,
-    slot_mask: np.ndarray,
-    slot_q: np.ndarray,
-) -> int:
-    """Release the previous ``prev_slots`` cut cells and claim this step's; returns the
-    number of slots needed (a count above the capacity ``len(slot_mask)`` means grow)."""
-    lib = LIBRARY.load()
-    used = ctypes.c_int(0)
-    cap = len(slot_mask)
-    lib.samara_cut_slots(
-        n,
-        n_links,
-        _p(link_cell, np.int32, 4 * n_links),
-        _p(link_dir, np.int32, n_links),
-        _p(link_q, np.float32, n_links),
-        _p(slot, np.int32),
-        prev_slots,
-        cap,
-        _p(slot_cell, np.int32, 4 * cap),
-        _p(slot_mask, np.int32),
-        _p(slot_q, np.float32, 27 * cap),
-        ctypes.byref(used),
-    )
-    return int(used.value)
+    def slots(self, n_links: int, prev_slots: int) -> int:
+        """Release the previous ``prev_slots`` cut cells and claim those of the first
+        ``n_links`` links; returns the number of slots needed (a count above the capacity
+        means grow, bind and call again)."""
+        slot, *rest = self._slots
+        self._cut_slots(self.n, n_links, *self._links[1:], slot, prev_slots, *rest, self._count_ref)
+        return self._count.value
