@@ -206,9 +206,9 @@ static int cut_face(int n, int li, const float *vg, int t, const int *faces, int
             const float e1 = oriented_edge(i2, u2, w2, i0, u0, w0, pu, pw);
             const float e2 = oriented_edge(i0, u0, w0, i1, u1, w1, pu, pw);
             const float total = e0 + e1 + e2;
-            const int inside =
-                (e0 >= 0 && e1 >= 0 && e2 >= 0) || (e0 <= 0 && e1 <= 0 && e2 <= 0);
-            if (!inside || total == 0.0f) continue;
+            /* one branch, not a chain of them: the point is outside in most tests */
+            const int inside = ((e0 >= 0) & (e1 >= 0) & (e2 >= 0)) | ((e0 <= 0) & (e1 <= 0) & (e2 <= 0));
+            if (!(inside & (total != 0.0f))) continue;
             const float sh = (e0 * s0 + e1 * s1 + e2 * s2) / total;
             const int lo = (int)floorf(sh);
             for (int side = 0; side < 2; side++) {
@@ -250,7 +250,7 @@ int samara_cut_links(int n, int n_verts, const float *verts_body, const int *ver
         }
 #pragma omp for schedule(static)
         for (int t = 0; t < n_faces; t++) {
-            /* int offsets and copies: the form gcc turns into vector gathers */
+            /* int offsets and copies: the form that gcc turns into vector gathers */
             const int i0 = 3 * faces[3 * t], i1 = 3 * faces[3 * t + 1], i2 = 3 * faces[3 * t + 2];
             const float p0[3] = {verts_grid[i0], verts_grid[i0 + 1], verts_grid[i0 + 2]};
             const float p1[3] = {verts_grid[i1], verts_grid[i1 + 1], verts_grid[i1 + 2]};
