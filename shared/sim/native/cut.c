@@ -135,42 +135,35 @@ static inline int covers(float v0, float v1, float v2) {
     return ceilf(lo3(v0, v1, v2)) <= floorf(hi3(v0, v1, v2));
 }
 
+/* covers() of the vertices' p_i + p_j (plus) or p_i − p_j. */
+static inline int covers_pair(const float *p0, const float *p1, const float *p2, int i, int j,
+                              int plus) {
+    return plus ? covers(p0[i] + p0[j], p1[i] + p1[j], p2[i] + p2[j])
+                : covers(p0[i] - p0[j], p1[i] - p1[j], p2[i] - p2[j]);
+}
+
 /* Index into face_mask's nine range tests of the projection p_a − d p_k (d ∈ {−1, 0, 1}):
- * the axes themselves, then per pair of axes its sum and its difference (the sign of a
- * difference does not matter: an interval holds an integer when its negation does). */
+ * the three axes, then per pair of axes (0 1, 0 2, 1 2) its sum and its difference (the
+ * order within a pair does not matter: an interval holds an integer when its negation
+ * does). */
 static inline int projection(int a, int k, int d) {
     return d == 0 ? a : 3 + 2 * (a + k - 1) + (d > 0);
 }
 
 /* Bit li set where line direction li's projection of the face (p: its three vertices)
  * covers a lattice line at all: most faces cover none in most directions (a face is about
- * a cell across). The 13 directions share nine range tests (x, y, z, x ± y, x ± z, y ± z),
- * each computed once; a sum or difference is exactly the exact pass's p_a − d·p_k up to the
- * sign of a zero, which no range test sees. LINES is constant, so the unrolled loop folds
- * the indices away and the face loop vectorises. */
+ * a cell across). The 13 directions share nine range tests, each computed once; a sum or
+ * difference is exactly the exact pass's p_a − d·p_k up to the sign of a zero, which no
+ * range test sees. LINES is constant, so the unrolled loop folds the indices away and the
+ * face loop vectorises. */
 static inline unsigned face_mask(const float *p0, const float *p1, const float *p2) {
-#define COVERS(e) covers(e(p0), e(p1), e(p2))
-#define X(p) p[0]
-#define Y(p) p[1]
-#define Z(p) p[2]
-#define XPY(p) (p[0] + p[1])
-#define XMY(p) (p[0] - p[1])
-#define XPZ(p) (p[0] + p[2])
-#define XMZ(p) (p[0] - p[2])
-#define YPZ(p) (p[1] + p[2])
-#define YMZ(p) (p[1] - p[2])
-    const int test[9] = {COVERS(X),   COVERS(Y),   COVERS(Z),   COVERS(XPY), COVERS(XMY),
-                         COVERS(XPZ), COVERS(XMZ), COVERS(YPZ), COVERS(YMZ)};
-#undef COVERS
-#undef X
-#undef Y
-#undef Z
-#undef XPY
-#undef XMY
-#undef XPZ
-#undef XMZ
-#undef YPZ
-#undef YMZ
+    const int test[9] = {
+        covers(p0[0], p1[0], p2[0]),          covers(p0[1], p1[1], p2[1]),
+        covers(p0[2], p1[2], p2[2]),          covers_pair(p0, p1, p2, 0, 1, 1),
+        covers_pair(p0, p1, p2, 0, 1, 0),     covers_pair(p0, p1, p2, 0, 2, 1),
+        covers_pair(p0, p1, p2, 0, 2, 0),     covers_pair(p0, p1, p2, 1, 2, 1),
+        covers_pair(p0, p1, p2, 1, 2, 0),
+    };
     unsigned m = 0;
 #pragma GCC unroll 13
     for (int li = 0; li < 13; li++) {
@@ -207,7 +200,8 @@ static int cut_face(int n, int li, const float *vg, int t, const int *faces, int
             const float e2 = oriented_edge(i0, u0, w0, i1, u1, w1, pu, pw);
             const float total = e0 + e1 + e2;
             /* one branch, not a chain of them: the point is outside in most tests */
-            const int inside = ((e0 >= 0) & (e1 >= 0) & (e2 >= 0)) | ((e0 <= 0) & (e1 <= 0) & (e2 <= 0));
+            const int inside =
+                ((e0 >= 0) & (e1 >= 0) & (e2 >= 0)) | ((e0 <= 0) & (e1 <= 0) & (e2 <= 0));
             if (!(inside & (total != 0.0f))) continue;
             const float sh = (e0 * s0 + e1 * s1 + e2 * s2) / total;
             const int lo = (int)floorf(sh);
@@ -251,7 +245,8 @@ int samara_cut_links(int n, int n_verts, const float *verts_body, const int *ver
 #pragma omp for schedule(static)
         for (int t = 0; t < n_faces; t++) {
             /* int offsets and copies: the form that gcc turns into vector gathers */
-            const int i0 = 3 * faces[3 * t], i1 = 3 * faces[3 * t + 1], i2 = 3 * faces[3 * t + 2];
+            const int i0 = 3 * faces[3 * t], i1 = 3 * faces[3 * t + 1];
+            const int i2 = 3 * faces[3 * t + 2];
             const float p0[3] = {verts_grid[i0], verts_grid[i0 + 1], verts_grid[i0 + 2]};
             const float p1[3] = {verts_grid[i1], verts_grid[i1 + 1], verts_grid[i1 + 2]};
             const float p2[3] = {verts_grid[i2], verts_grid[i2 + 1], verts_grid[i2 + 2]};
@@ -259,7 +254,7 @@ int samara_cut_links(int n, int n_verts, const float *verts_body, const int *ver
         }
 #pragma omp single
         for (int t = 0; t < n_faces; t++) {
-            hits[n_hits] = t; /* branch-free: a quarter of the faces, in no pattern */
+            hits[n_hits] = t; /* branch-free: a quarter to a third of them, in no pattern */
             n_hits += mask[t] != 0;
         }
         /* Each thread takes a run of consecutive hit faces into its own lists. Within a line
