@@ -113,3 +113,29 @@ def test_cut_links_follow_the_surface_area(kernels: str) -> None:
         np.full(3, 11.5),
     )
     assert big.n_links / small.n_links == pytest.approx(2.0, rel=0.12)
+
+
+def test_growing_the_capacities_changes_no_link(kernels: str) -> None:
+    """Capacities sized for a quarter of the surface overflow on the first update; after
+    they grow, this update and the next give the links and cut cells of ones sized right."""
+    from shared.sim.cutcells import Surface, make_cut_cells
+    from shared.sim.fluid import make_fluid
+
+    verts, faces = _icosphere(6.0)
+    surface = Surface(verts, faces, np.zeros(len(verts)), np.zeros(len(faces)))
+    fluid = make_fluid(24, 1, kernels=kernels, tau=0.6)
+    params = np.zeros((1, 12), np.float32)
+    params[0, 9:12] = 11.5
+    fluid.set_params(params)
+    area = 4 * np.pi * 6.0**2
+    tight = make_cut_cells(24, 1, surface, np.array([area / 4]), kernels=kernels)
+    roomy = make_cut_cells(24, 1, surface, np.array([area]), kernels=kernels)
+    for seed in (4, 5):
+        rot = _rotation(seed)[None]
+        for cuts in (tight, roomy):
+            cuts.update(rot, fluid.params)
+        assert tight.n_links > 28 * area / 4 and tight.n_slots > 1024  # past both capacities
+        a, b = tight.links(), roomy.links()
+        assert np.array_equal(a.cells, b.cells) and np.array_equal(a.directions, b.directions)
+        assert np.array_equal(a.q, b.q)
+        assert np.array_equal(tight.blocked_mask(), roomy.blocked_mask())
