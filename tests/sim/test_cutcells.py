@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from shared.sim.cutcells import LinkTable
 from shared.sim.lattice import OPPOSITE, VELOCITIES
 
 
@@ -136,6 +137,15 @@ def test_growing_the_capacities_changes_no_link(kernels: str) -> None:
             cuts.update(rot, fluid.params)
         assert tight.n_links > 28 * area / 4 and tight.n_slots > 1024  # past both capacities
         a, b = tight.links(), roomy.links()
+        if kernels != "native":  # the Taichi kernels record links in no fixed order
+            a, b = _in_order(a), _in_order(b)
         assert np.array_equal(a.cells, b.cells) and np.array_equal(a.directions, b.directions)
         assert np.array_equal(a.q, b.q)
         assert np.array_equal(tight.blocked_mask(), roomy.blocked_mask())
+
+
+def _in_order(table: LinkTable) -> LinkTable:
+    """The links sorted by cell, direction and q."""
+    c = table.cells
+    order = np.lexsort((table.q, table.directions, c[:, 3], c[:, 2], c[:, 1], c[:, 0]))
+    return LinkTable(c[order], table.directions[order], table.q[order])
