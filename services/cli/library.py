@@ -9,6 +9,7 @@ import typer
 
 from services.cli.apps import library_app
 from services.cli.output import command_errors, emit, settings
+from shared.errors import InvalidInput
 
 
 def _describe(lib: Any, with_keys: bool) -> dict[str, Any]:
@@ -75,18 +76,38 @@ def import_library(
         emit(info, as_json, human=f"wrote {out}: {len(lib.keys)} seeds ({', '.join(lib.keys)})")
 
 
+def _build_folder(out: Path | None, replace_builtin: bool, builtin: Path) -> Path:
+    """Where ``library build`` writes: ``out``, or the shipped library only when asked."""
+    if replace_builtin:
+        if out is not None and out.resolve() != builtin.resolve():
+            raise InvalidInput("give either --out DIR or --replace-builtin, not both")
+        return builtin
+    if out is None:
+        raise InvalidInput(
+            "give --out DIR for the new library (or --replace-builtin to overwrite the shipped one)"
+        )
+    if out.resolve() == builtin.resolve():
+        raise InvalidInput(
+            f"{out} is the library shipped with samara; pass --replace-builtin to overwrite it"
+        )
+    return out
+
+
 @library_app.command("build")
 def build_library(
-    out: Path | None = typer.Option(None, "--out", help="folder (default: the built-in one)"),
+    out: Path | None = typer.Option(None, "--out", help="library folder to write"),
+    replace_builtin: bool = typer.Option(
+        False, "--replace-builtin", help="overwrite the library shipped with samara instead"
+    ),
     as_json: bool = typer.Option(False, "--json", help="print one JSON object"),
 ) -> None:
-    """Regenerate the built-in library: Log* of the procedural targets on the disk template."""
+    """Build the built-in library (Log* of the procedural targets) into --out DIR."""
     with command_errors():
         from services.cli.shape import progress_bar
         from shared.shapes.builtin_build import build_builtin_library
         from shared.shapes.library import BUILTIN_DIR
 
-        folder = out or BUILTIN_DIR
+        folder = _build_folder(out, replace_builtin, BUILTIN_DIR)
         bars: list[Any] = []
 
         def on_target(name: str, index: int, count: int) -> Any:

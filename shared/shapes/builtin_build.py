@@ -1,7 +1,8 @@
 """Making the built-in library: the procedural targets fitted by Log* onto the disk template.
 
-``samara library build`` runs :func:`build_builtin_library`; its output, committed under
-``shared/shapes/builtin/``, is what lets samara run with no external data. The build is
+``samara library build --out DIR`` runs :func:`build_builtin_library`; its output, committed
+under ``shared/shapes/builtin/`` (written there only with ``--replace-builtin``), is what lets
+samara run with no external data. The build is
 deterministic (fixed targets, zero initial momenta, deterministic kernels).
 """
 
@@ -12,7 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from shared.shapes.fitting import FitResult, FitSettings, fit_momentum
-from shared.shapes.library import BUILTIN_DIR, write_library
+from shared.shapes.library import write_library
 from shared.shapes.template import disk_template
 
 BUILTIN_TEMPLATE_RADIUS = 0.54
@@ -31,7 +32,7 @@ StageFn = Callable[[str, int, int], Any]
 
 
 def build_builtin_library(
-    out: Path = BUILTIN_DIR,
+    out: Path,
     settings: FitSettings = FitSettings(),
     on_target: StageFn | None = None,
 ) -> dict[str, FitResult]:

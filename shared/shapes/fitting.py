@@ -13,6 +13,7 @@ stage sees the target's overall shape and the last its details.
 
 from __future__ import annotations
 
+import contextlib
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -21,7 +22,12 @@ from typing import Any
 import numpy as np
 
 from shared.errors import InvalidInput
-from shared.shapes.kernels import DEFAULT_SIGMA, KernelBackend, resolve_backend
+from shared.shapes.kernels import (
+    DEFAULT_SIGMA,
+    KernelBackend,
+    resolve_backend,
+    stdout_to_stderr,
+)
 from shared.shapes.mesh import TriangleMesh
 from shared.shapes.shooting import DEFAULT_STEPS, exp_map_torch
 from shared.shapes.varifold import VarifoldKernel, face_measure, inner, varifold_distance
@@ -110,8 +116,11 @@ def fit_momentum(
     threads = torch.get_num_threads()
     if template.n_faces * max(template.n_faces, target.n_faces) < SMALL_PROBLEM_PAIRS:
         torch.set_num_threads(1)
+    # KeOps compiles the gradient's formulas in the backward pass, printing on stdout
+    quiet = stdout_to_stderr() if backend.name == "keops" else contextlib.nullcontext()
     try:
-        return _fit(template, target, settings, backend, initial, progress)
+        with quiet:
+            return _fit(template, target, settings, backend, initial, progress)
     finally:
         torch.set_num_threads(threads)
 

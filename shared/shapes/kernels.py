@@ -21,6 +21,11 @@ differentiable ``field_torch`` for Log*:
 
 from __future__ import annotations
 
+import contextlib
+import os
+import sys
+import threading
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
@@ -123,6 +128,34 @@ class TorchBackend:
         return _torch_field(q, p, sigma)
 
 
+_STDOUT_LOCK = threading.RLock()
+
+
+@contextlib.contextmanager
+def stdout_to_stderr() -> Iterator[None]:
+    """Send what is written to stdout, by Python or by child processes, to stderr.
+
+    pykeops prints its warnings and build lines (and its compiler's output) on stdout,
+    which belongs to the caller's own output (one JSON object for --json commands).
+    Re-entrant; the swap of file descriptor 1 is process-wide, hence the lock.
+    """
+    with _STDOUT_LOCK:
+        sys.stdout.flush()
+        try:
+            saved = os.dup(1)
+        except OSError:  # no file descriptor 1 to borrow: Python-level redirection only
+            saved = -1
+        try:
+            if saved >= 0:
+                os.dup2(2, 1)
+            with contextlib.redirect_stdout(sys.stderr):
+                yield
+        finally:
+            if saved >= 0:
+                os.dup2(saved, 1)
+                os.close(saved)
+
+
 @dataclass
 class KeOpsBackend:
     """pykeops lazy reductions (compiled per formula on first use, cached by KeOps)."""
@@ -149,16 +182,17 @@ class KeOpsBackend:
     def field(self, q: np.ndarray, p: np.ndarray, sigma: float) -> tuple[np.ndarray, np.ndarray]:
         import torch
 
-        with torch.no_grad():
+        with torch.no_grad(), stdout_to_stderr():
             qt, pt = self._tensors(q, p)
             v, f = self._field(qt, pt, sigma)
         return v.cpu().numpy(), f.cpu().numpy()
 
     def flow(self, x: np.ndarray, q: np.ndarray, p: np.ndarray, sigma: float) -> np.ndarray:
         import torch
-        from pykeops.torch import LazyTensor
 
-        with torch.no_grad():
+        with torch.no_grad(), stdout_to_stderr():
+            from pykeops.torch import LazyTensor
+
             xt, qt, pt = self._tensors(x, q, p)
             xi, qj = LazyTensor(xt[:, None, :]), LazyTensor(qt[None, :, :])
             k = (-((xi - qj) ** 2).sum(-1) / sigma**2).exp()
@@ -166,7 +200,8 @@ class KeOpsBackend:
         return np.asarray(u.cpu().numpy())
 
     def field_torch(self, q: torch.Tensor, p: torch.Tensor, sigma: float) -> tuple[Any, Any]:
-        return self._field(q, p, sigma)
+        with stdout_to_stderr():
+            return self._field(q, p, sigma)
 
 
 @dataclass

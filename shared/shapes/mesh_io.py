@@ -47,7 +47,7 @@ def load_mesh(path: str | Path, *, max_vertices: int = DEFAULT_MAX_VERTICES) -> 
         )
     data = _read_bytes(path)
     if suffix == ".obj":
-        _check_obj_polygons(path, data)
+        _check_obj_faces(path, data)
     elif suffix == ".off":
         _check_off_polygons(path, data)
 
@@ -137,17 +137,24 @@ def _parse_ply(path: Path, data: bytes) -> tuple[np.ndarray, np.ndarray]:
     """PLY through trimesh's element parser, before its loader triangulates polygons."""
     import trimesh
 
+    encoding, counts, properties = _ply_header(path, data)
+    if encoding == "ascii":
+        _check_ascii_ply_length(path, data, counts, properties)
     try:
         kwargs = trimesh.exchange.ply.load_ply(io.BytesIO(data), skip_materials=True)
+        vertices = np.asarray(kwargs.get("vertices", np.zeros((0, 3))), dtype=np.float64)
+        faces = kwargs.get("faces")
+        faces = None if faces is None else np.asarray(faces)
     except Exception as exc:
+        if "unexpected length" in str(exc):
+            raise InvalidMesh(
+                f"{path}: truncated or padded PLY file: its {encoding} data does not have the "
+                f"length its header declares ({_declared(counts)})"
+            ) from None
         raise InvalidMesh(f"{path}: malformed PLY file ({_brief(exc)})") from None
-    raw = kwargs.get("metadata", {}).get("_ply_raw", {})
-    vertices = np.asarray(kwargs.get("vertices", np.zeros((0, 3))), dtype=np.float64)
-    faces = kwargs.get("faces")
     if faces is None:
         return vertices, np.zeros((0, 3), dtype=np.int64)
-    faces = np.asarray(faces)
-    declared = int(raw.get("face", {}).get("length", len(faces)))
+    declared = counts.get("face", len(faces))
     if faces.ndim == 2 and faces.shape[1] != 3:
         raise InvalidMesh(
             f"{path}: faces have {faces.shape[1]} vertices; only triangles are accepted"
@@ -161,17 +168,104 @@ def _parse_ply(path: Path, data: bytes) -> tuple[np.ndarray, np.ndarray]:
     return vertices, faces
 
 
-def _check_obj_polygons(path: Path, data: bytes) -> None:
+def _ply_header(path: Path, data: bytes) -> tuple[str, dict[str, int], dict[str, int]]:
+    """(encoding, element name -> declared count, element name -> property count)."""
+    end = data.find(b"end_header")
+    if not data.startswith(b"ply") or end < 0:
+        raise InvalidMesh(f"{path}: malformed PLY file (no ply ... end_header header)")
+    encoding = ""
+    counts: dict[str, int] = {}
+    properties: dict[str, int] = {}
+    element = ""
+    for line in data[:end].decode("ascii", errors="replace").splitlines():
+        tokens = line.split()
+        if len(tokens) >= 2 and tokens[0] == "format":
+            encoding = tokens[1]
+        elif len(tokens) == 3 and tokens[0] == "element":
+            element = tokens[1]
+            properties[element] = 0
+            try:
+                counts[element] = int(tokens[2])
+            except ValueError:
+                raise InvalidMesh(
+                    f"{path}: malformed PLY file (element {element} has count {tokens[2]!r})"
+                ) from None
+        elif tokens and tokens[0] == "property" and element:
+            properties[element] += 1
+    return encoding, counts, properties
+
+
+def _check_ascii_ply_length(
+    path: Path, data: bytes, counts: dict[str, int], properties: dict[str, int]
+) -> None:
+    """An ASCII PLY stores one element per line: fewer lines than declared, or a last face
+    line shorter than its own corner count, is a cut file (trimesh would misread it)."""
+    body = data[data.find(b"end_header") :].split(b"\n", 1)
+    rows = [line.split() for line in body[1].splitlines()] if len(body) > 1 else []
+    rows = [r for r in rows if r]
+    if len(rows) < sum(counts.values()):
+        raise InvalidMesh(
+            f"{path}: truncated PLY file: its header declares {_declared(counts)} but it holds "
+            f"{len(rows)} data lines"
+        )
+    last = rows[-1] if rows else []
+    names = list(counts)
+    # with faces last and holding only their index list, the last line is one face
+    if names and names[-1] == "face" and properties.get("face") == 1 and last:
+        try:
+            corners = int(last[0])
+        except ValueError:
+            return
+        if len(last) < corners + 1:
+            raise InvalidMesh(
+                f"{path}: truncated PLY file: its last face lists {len(last) - 1} of its "
+                f"{corners} vertex indices"
+            )
+
+
+def _declared(counts: dict[str, int]) -> str:
+    """The header's element lines, e.g. ``element vertex 61, element face 96``."""
+    return ", ".join(f"element {name} {n}" for name, n in counts.items())
+
+
+def _check_obj_faces(path: Path, data: bytes) -> None:
+    """Every face a triangle whose corners name existing vertices.
+
+    OBJ counts vertices from 1; a negative index counts back from the last vertex read.
+    Index 0, or one past either end, names no vertex (trimesh would quietly wrap or drop it).
+    """
     text = data.decode("utf-8", errors="replace")
-    for lineno, line in enumerate(text.splitlines(), start=1):
-        tokens = line.split("#", 1)[0].split()
-        if tokens and tokens[0] == "f":
+    rows = [line.split("#", 1)[0].split() for line in text.splitlines()]
+    total = sum(1 for tokens in rows if tokens and tokens[0] == "v")
+    seen = 0
+    for lineno, tokens in enumerate(rows, start=1):
+        if not tokens:
+            continue
+        if tokens[0] == "v":
+            seen += 1
+        elif tokens[0] == "f":
             corners = len(tokens) - 1
             if corners != 3:
                 raise InvalidMesh(
                     f"{path}: line {lineno}: a face with {corners} vertices; "
                     "only triangles are accepted"
                 )
+            for corner in tokens[1:]:
+                _check_obj_index(path, lineno, corner.split("/", 1)[0], seen, total)
+
+
+def _check_obj_index(path: Path, lineno: int, token: str, seen: int, total: int) -> None:
+    try:
+        index = int(token)
+    except ValueError:
+        raise InvalidMesh(
+            f"{path}: line {lineno}: face vertex {token!r} is not an integer index"
+        ) from None
+    if index == 0 or index > total or index < -seen:
+        raise InvalidMesh(
+            f"{path}: line {lineno}: face vertex index {index} names no vertex (OBJ counts "
+            f"from 1 to {total}, or back from -1 to -{seen} at that line)"
+        )
 
 
 def _check_off_polygons(path: Path, data: bytes) -> None:

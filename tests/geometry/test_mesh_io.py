@@ -77,11 +77,30 @@ def _write(tmp_path: Path, name: str, text: str) -> Path:
         (
             "bad.ply",
             "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nend_header\n1\n",
-            "malformed PLY",
+            "truncated PLY file",
+        ),
+        (
+            "noheader.ply",
+            "ply\nformat ascii 1.0\nelement vertex 3\n0 0 0\n",
+            "malformed PLY file (no ply ... end_header header)",
         ),
         ("bad.glb", "not a glb at all", "malformed GLB"),
         ("bad.off", "OFF\nthree one\n", "malformed OFF"),
-        ("range.obj", "v 0 0 0\nv 1 0 0\nv 1 1 0\nf 1 2 9\n", "OBJ"),
+        ("range.obj", "v 0 0 0\nv 1 0 0\nv 1 1 0\nf 1 2 9\n", "index 9 names no vertex"),
+        ("zero.obj", "v 0 0 0\nv 1 0 0\nv 1 1 0\nf 0 1 2\n", "index 0 names no vertex"),
+        ("back.obj", "v 0 0 0\nv 1 0 0\nv 1 1 0\nf -1 -2 -4\n", "index -4 names no vertex"),
+        ("ahead.obj", "v 0 0 0\nv 1 0 0\nf -1 -2 -3\nv 1 1 0\n", "index -3 names no vertex"),
+        ("word.obj", "v 0 0 0\nv 1 0 0\nv 1 1 0\nf 1 b 3\n", "not an integer index"),
+        (
+            "cut.ply",
+            PLY_HEADER.format(nv=4, nf=2) + "0 0 0\n1 0 0\n1 1 0\n0 1 0\n3 0 1 2\n",
+            "truncated PLY file: its header declares element vertex 4, element face 2",
+        ),
+        (
+            "cutline.ply",
+            PLY_HEADER.format(nv=4, nf=2) + "0 0 0\n1 0 0\n1 1 0\n0 1 0\n3 0 1 2\n3 0 2",
+            "its last face lists 2 of its 3 vertex indices",
+        ),
         ("mesh.xyz", "0 0 0\n", "unsupported mesh format"),
     ],
 )
@@ -93,6 +112,20 @@ def test_bad_files_are_refused_naming_file_and_problem(
         load_mesh(path)
     assert name in str(err.value)
     assert problem in str(err.value)
+
+
+def test_a_cut_binary_ply_is_called_truncated(tmp_path: Path) -> None:
+    data = save_mesh(_random_mesh(), tmp_path / "whole.ply").read_bytes()
+    for cut in (len(data) - 5, len(data) // 2):
+        path = tmp_path / "cut.ply"
+        path.write_bytes(data[:cut])
+        with pytest.raises(InvalidMesh, match="truncated or padded PLY file"):
+            load_mesh(path)
+
+
+def test_obj_negative_indices_count_back_from_the_last_vertex(tmp_path: Path) -> None:
+    mesh = load_mesh(_write(tmp_path, "rel.obj", "v 0 0 0\nv 1 0 0\nv 1 1 0\nf -3 -2 -1\n"))
+    np.testing.assert_array_equal(mesh.faces, [[0, 1, 2]])
 
 
 def test_missing_file_and_folder_are_refused(tmp_path: Path) -> None:

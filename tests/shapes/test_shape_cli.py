@@ -149,3 +149,42 @@ def test_bad_release_file_is_refused(tmp_path: Path, raw_files: tuple[Path, Path
         ["library", "import", str(bad), "--template", str(t_path), "--out", str(tmp_path / "o")],
         "seed11.pt: holds a list",
     )
+
+
+def _keops_can_compile() -> str | None:
+    """Why KeOps cannot build its kernels here, or None when it can."""
+    import importlib.util
+    import shutil
+
+    if importlib.util.find_spec("pykeops") is None:
+        return "pykeops is not installed"
+    if shutil.which("g++") is None and shutil.which("c++") is None:
+        return "pykeops needs a C++ compiler to build its kernels"
+    return None
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(_keops_can_compile() is not None, reason=str(_keops_can_compile()))
+def test_keops_shoot_prints_only_its_json(tmp_path: Path) -> None:
+    # KeOps prints its warnings and build lines on stdout (from Python and its compiler):
+    # in a separate process, on file descriptor 1, they would precede the JSON object
+    import subprocess
+    import sys
+
+    command = [sys.executable, "-c", "from services.cli import main; main()"]
+    args = ["shape", "shoot", "--library", "builtin", "--weights", "single_wing=1"]
+    args += ["--backend", "keops", "--out", str(tmp_path / "k.ply"), "--json"]
+    done = subprocess.run(command + args, capture_output=True, text=True, timeout=900)
+    assert done.returncode == 0, done.stderr
+    payload = json.loads(done.stdout)
+    assert payload["vertices"] == load_mesh(tmp_path / "k.ply").n_vertices
+
+
+def test_library_build_needs_a_folder_and_spares_the_shipped_library(tmp_path: Path) -> None:
+    from shared.shapes.library import BUILTIN_DIR
+
+    before = (BUILTIN_DIR / "momenta.npz").stat().st_mtime_ns
+    _refused(["library", "build"], "give --out DIR")
+    _refused(["library", "build", "--out", str(BUILTIN_DIR)], "--replace-builtin")
+    _refused(["library", "build", "--out", str(tmp_path), "--replace-builtin"], "not both")
+    assert (BUILTIN_DIR / "momenta.npz").stat().st_mtime_ns == before
