@@ -14,6 +14,10 @@ from services.cli.output import command_errors, emit, settings
 from shared.errors import InvalidInput
 from shared.schemas import WeightMode
 
+EXIT_INVALID_SHAPE = 3
+"""Exit status of ``shape shoot`` when the shape it wrote is not valid (it meets itself, or
+has degenerate or non-manifold elements): the mesh and the JSON are still written."""
+
 
 def load_raw_momentum(path: Path, n_vertices: int) -> np.ndarray:
     """An (N, 3) float momentum from a ``.npy`` file (never unpickled), checked."""
@@ -46,12 +50,19 @@ def shoot(
     momentum: Path | None = typer.Option(None, "--momentum", help="(N, 3) .npy (raw mode)"),
     png: Path | None = typer.Option(None, "--png", help="also render a PNG here"),
     backend: str = typer.Option("auto", "--backend", help="auto, native, keops, torch"),
+    no_unfold: bool = typer.Option(
+        False, "--no-unfold", help="keep the template's own mesh (no refinement of folds)"
+    ),
     as_json: bool = typer.Option(False, "--json", help="print one JSON object"),
 ) -> None:
-    """Exp*: shoot a weighted blend of library seeds, or a raw momentum on a template."""
+    """Exp*: shoot a weighted blend of library seeds, or a raw momentum on a template.
+
+    The shot mesh is refined where it meets itself (unless --no-unfold); a shape still
+    invalid after that is written and reported, and the command exits with status 3.
+    """
     with command_errors():
         from shared.shapes.mesh_io import load_mesh, save_mesh
-        from shared.shapes.seed import shoot_momentum
+        from shared.shapes.seed import UNFOLD, shoot_momentum
 
         if (template is None) != (momentum is None):
             raise InvalidInput("raw mode needs both --template and --momentum")
@@ -72,7 +83,7 @@ def shoot(
             base, p = lib.template, combine_momenta(lib, w)
             source = {"library": lib.name, "weights": w.coefficients(), "mode": w.mode.value}
         start = time.perf_counter()
-        shape = shoot_momentum(base, p, backend=backend)
+        shape = shoot_momentum(base, p, backend=backend, unfolding=None if no_unfold else UNFOLD)
         seconds = time.perf_counter() - start
         save_mesh(shape.mesh, out)
         if png is not None:
@@ -87,17 +98,30 @@ def shoot(
             "seconds": seconds,
             "vertices": shape.mesh.n_vertices,
             "faces": shape.mesh.n_faces,
+            "template_faces": base.n_faces,
+            "refinement_rounds": shape.refinement_rounds,
             "nut": shape.nut.tolist(),
             "self_intersections": quality["self_intersections"],
+            "valid": quality["valid"],
             "quality": quality,
         }
         emit(payload, as_json, human=_shoot_summary(payload))
+    if not quality["valid"]:
+        typer.echo(
+            f"warning: the shape is not valid ({quality['self_intersections']} pairs of faces "
+            f"meet, {quality['degenerate_faces']} degenerate faces, "
+            f"{quality['nonmanifold_edges']} non-manifold edges); a task would record it "
+            "as infeasible",
+            err=True,
+        )
+        raise typer.Exit(EXIT_INVALID_SHAPE)
 
 
 def _shoot_summary(payload: dict[str, Any]) -> str:
     lines = [
         f"wrote {payload['out']}" + (f" and {payload['png']}" if payload["png"] else ""),
-        f"Exp*: {payload['seconds']:.3f} s, {payload['vertices']} vertices",
+        f"Exp*: {payload['seconds']:.3f} s, {payload['vertices']} vertices, "
+        f"{payload['faces']} faces ({payload['refinement_rounds']} rounds of refinement)",
         f"self-intersections: {payload['self_intersections']}",
         f"nut at {np.round(payload['nut'], 4).tolist()}",
     ]

@@ -48,6 +48,9 @@ class IntersectionTolerances:
 TOLERANCES = IntersectionTolerances()
 """The tolerances in use."""
 
+COARSE_CELLS = 4.0
+"""Cell of the grid that finds a focus set's neighbours, in median triangle boxes."""
+
 _EDGES = ((0, 1), (1, 2), (2, 0))
 
 
@@ -109,6 +112,68 @@ def welded_intersecting_pairs(
 ) -> np.ndarray:
     """:func:`intersecting_pairs` of a mesh already welded (``weld``'s output)."""
     keep = np.flatnonzero(~degenerate_faces(vertices, faces, tolerances))
+    return _pairs_among(vertices, faces, keep, tolerances)
+
+
+def intersecting_pairs_near(
+    mesh: TriangleMesh, focus: np.ndarray, tolerances: IntersectionTolerances = TOLERANCES
+) -> np.ndarray:
+    """The pairs of :func:`intersecting_pairs` that hold at least one face of ``focus``
+    (face indices), found by searching only the faces whose boxes reach a focus face's."""
+    vertices, faces = weld(mesh.vertices, mesh.faces, tolerances)
+    usable = ~degenerate_faces(vertices, faces, tolerances)
+    focus = np.unique(np.asarray(focus, dtype=np.int64))
+    focus = focus[usable[focus]]
+    if not len(focus):
+        return np.zeros((0, 2), dtype=np.int64)
+    tri = vertices[faces]
+    near = _sharing_cells(tri.min(axis=1), tri.max(axis=1), focus, tolerances)
+    pairs = _pairs_among(vertices, faces, np.flatnonzero(near & usable), tolerances)
+    in_focus = np.zeros(len(faces), dtype=bool)
+    in_focus[focus] = True
+    return pairs[in_focus[pairs].any(axis=1)]
+
+
+def _sharing_cells(
+    lo: np.ndarray, hi: np.ndarray, focus: np.ndarray, tolerances: IntersectionTolerances
+) -> np.ndarray:
+    """(m,) bool: boxes that share a cell of a coarse grid with a box of ``focus`` (a
+    superset of the boxes that overlap one; the grid is coarse so that listing is cheap)."""
+    origin = lo.min(axis=0)
+    cell = COARSE_CELLS * float(np.median((hi - lo).max(axis=1))) or 1.0
+    while True:
+        first = np.floor((lo - origin) / cell).astype(np.int64)
+        last = np.floor((hi - origin) / cell).astype(np.int64)
+        span = last - first + 1
+        if span.prod(axis=1).sum() <= tolerances.max_cells_per_face * len(lo):
+            break
+        cell *= 1.5
+    dims = last.max(axis=0) + 1
+    owner, key = _cells_of(first, span, dims)
+    focus_keys = _cells_of(first[focus], span[focus], dims)[1]
+    near = np.zeros(len(lo), dtype=bool)
+    near[owner[np.isin(key, focus_keys)]] = True
+    return near
+
+
+def _cells_of(
+    first: np.ndarray, span: np.ndarray, dims: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """(owner, key): every grid cell each box covers, as the box's row and the cell's key."""
+    covered = span.prod(axis=1)
+    owner = np.repeat(np.arange(len(first)), covered)
+    local = np.arange(len(owner)) - np.repeat(np.cumsum(covered) - covered, covered)
+    sx, sy = span[owner, 0], span[owner, 1]
+    ix = first[owner, 0] + local % sx
+    iy = first[owner, 1] + (local // sx) % sy
+    iz = first[owner, 2] + local // (sx * sy)
+    return owner, ix + dims[0] * (iy + dims[1] * iz)
+
+
+def _pairs_among(
+    vertices: np.ndarray, faces: np.ndarray, keep: np.ndarray, tolerances: IntersectionTolerances
+) -> np.ndarray:
+    """Sorted (k, 2) pairs of faces ``keep`` (indices) that meet."""
     found = [keep[pairs] for pairs in _candidate_batches(vertices, faces[keep], tolerances)]
     found = [p[_triangles_meet(vertices, faces[p[:, 0]], faces[p[:, 1]])] for p in found]
     if not found:
@@ -148,13 +213,7 @@ def _candidate_batches(
             break
         cell *= 1.5
     # list each face in every cell of its box: face f appears covered[f] times
-    owner = np.repeat(np.arange(len(faces)), covered)
-    local = np.arange(len(owner)) - np.repeat(np.cumsum(covered) - covered, covered)
-    sx, sy = span[owner, 0], span[owner, 1]
-    ix = first[owner, 0] + local % sx
-    iy = first[owner, 1] + (local // sx) % sy
-    iz = first[owner, 2] + local // (sx * sy)
-    key = ix + dims[0] * (iy + dims[1] * iz)
+    owner, key = _cells_of(first, span, dims)
     order = np.argsort(key, kind="stable")
     key, owner = key[order], owner[order]
     # pair each entry with the later entries of its cell, cell by cell in bounded batches

@@ -37,6 +37,16 @@ RALSTON_WEIGHTS = (0.25, 0.75)
 
 
 @dataclass(frozen=True)
+class GeodesicStep:
+    """Where one Ralston step evaluates the field: its start (q, p) and its stage (q2, p2)."""
+
+    q: np.ndarray
+    p: np.ndarray
+    q2: np.ndarray
+    p2: np.ndarray
+
+
+@dataclass(frozen=True)
 class ShotResult:
     """The end of a geodesic: ``points`` (n, 3) = q(1); ``extra_points`` (m, 3) or None."""
 
@@ -44,6 +54,9 @@ class ShotResult:
     extra_points: np.ndarray | None = None
     momenta: np.ndarray | None = None
     """p(1), (n, 3): the momentum at the end of the geodesic."""
+    path: tuple[GeodesicStep, ...] | None = None
+    """The geodesic's steps (with ``keep_path``): more points can ride it later (:func:`carry`)."""
+    sigma: float = DEFAULT_SIGMA
 
 
 def _checked(name: str, a: Any, dtype: np.dtype) -> np.ndarray:
@@ -67,12 +80,15 @@ def exp_map(
     extra_points: np.ndarray | None = None,
     backend: str | KernelBackend = "auto",
     dtype: Any = np.float32,
+    keep_path: bool = False,
 ) -> ShotResult:
     """Shoot ``points`` (n, 3) by ``momenta`` (n, 3); float32 unless ``dtype`` says otherwise.
 
-    ``extra_points`` (m, 3) are carried along the same geodesic. Deterministic: the same
-    inputs give the same bits (the native kernels fix their summation order).
-    Raises InvalidInput for mismatched shapes, NaN or infinite values, bad settings.
+    ``extra_points`` (m, 3) are carried along the same geodesic; ``keep_path`` keeps the
+    geodesic's steps so that :func:`carry` can carry more later, to the same bits.
+    Deterministic: the same inputs give the same bits (the native kernels fix their
+    summation order). Raises InvalidInput for mismatched shapes, NaN or infinite values,
+    bad settings.
     """
     dt_ = np.dtype(dtype)
     q = _checked("points", points, dt_)
@@ -85,22 +101,59 @@ def exp_map(
         raise InvalidInput(f"steps must be at least 1, got {steps}")
     x = None if extra_points is None else _checked("extra_points", extra_points, dt_)
     kb = resolve_backend(backend)
-    h = dt_.type(1.0 / steps)
-    a = dt_.type(RALSTON_STAGE) * h
-    w1, w2 = (dt_.type(w) * h for w in RALSTON_WEIGHTS)
+    scheme = _ralston(dt_, steps)
+    a, w1, w2 = scheme
+    path: list[GeodesicStep] = []
     for _ in range(steps):
         v1, f1 = kb.field(q, p, sigma)
         q2, p2 = q + a * v1, p + a * f1
         v2, f2 = kb.field(q2, p2, sigma)
+        step = GeodesicStep(q, p, q2, p2)
+        if keep_path:
+            path.append(step)
         if x is not None:
-            u1 = kb.flow(x, q, p, sigma)
-            u2 = kb.flow(x + a * u1, q2, p2, sigma)
-            x = x + w1 * u1 + w2 * u2
+            x = _carry_step(kb, x, step, sigma, scheme)
         q = q + w1 * v1 + w2 * v2
         p = p + w1 * f1 + w2 * f2
     if not np.isfinite(q).all():
         raise InvalidInput("the geodesic blew up (non-finite positions): momenta too large")
-    return ShotResult(points=q, extra_points=x, momenta=p)
+    return ShotResult(
+        points=q, extra_points=x, momenta=p, path=tuple(path) if keep_path else None, sigma=sigma
+    )
+
+
+def _ralston(dt_: np.dtype, steps: int) -> tuple[Any, Any, Any]:
+    """(stage offset, first weight, second weight) of a step of 1/steps, in ``dt_``."""
+    h = dt_.type(1.0 / steps)
+    w1, w2 = (dt_.type(w) * h for w in RALSTON_WEIGHTS)
+    return dt_.type(RALSTON_STAGE) * h, w1, w2
+
+
+def _carry_step(
+    kb: KernelBackend, x: np.ndarray, step: GeodesicStep, sigma: float, scheme: tuple[Any, ...]
+) -> np.ndarray:
+    """One Ralston step of passive points x along the geodesic: dx/dt = Σ_j K(x, q_j) p_j."""
+    a, w1, w2 = scheme
+    u1 = kb.flow(x, step.q, step.p, sigma)
+    u2 = kb.flow(x + a * u1, step.q2, step.p2, sigma)
+    return x + w1 * u1 + w2 * u2
+
+
+def carry(
+    shot: ShotResult, points: np.ndarray, *, backend: str | KernelBackend = "auto"
+) -> np.ndarray:
+    """``points`` (m, 3) at t = 1 of ``shot``'s geodesic (kept with ``keep_path``).
+
+    The same bits as passing them as ``extra_points`` to the :func:`exp_map` that made it.
+    """
+    if shot.path is None:
+        raise InvalidInput("this geodesic was shot without keep_path: it cannot carry points")
+    kb = resolve_backend(backend)
+    x = _checked("points", points, shot.points.dtype)
+    scheme = _ralston(shot.points.dtype, len(shot.path))
+    for step in shot.path:
+        x = _carry_step(kb, x, step, shot.sigma, scheme)
+    return x
 
 
 def exp_map_torch(

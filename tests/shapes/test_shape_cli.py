@@ -188,3 +188,20 @@ def test_library_build_needs_a_folder_and_spares_the_shipped_library(tmp_path: P
     _refused(["library", "build", "--out", str(BUILTIN_DIR)], "--replace-builtin")
     _refused(["library", "build", "--out", str(tmp_path), "--replace-builtin"], "not both")
     assert (BUILTIN_DIR / "momenta.npz").stat().st_mtime_ns == before
+
+
+@pytest.mark.slow
+def test_an_invalid_shape_is_written_and_exits_with_its_own_status(
+    tmp_path: Path, seeds_dir: Path
+) -> None:
+    from services.cli.shape import EXIT_INVALID_SHAPE
+
+    # seed70 on the template's own mesh (no unfolding) meets itself at its wing tip
+    args = ["shape", "shoot", "--library", str(seeds_dir / "natural5000"), "--weights"]
+    args += ["seed70=1", "--no-unfold", "--out", str(tmp_path / "s.ply"), "--json"]
+    code, stdout, err = _run(*args)
+    assert code == EXIT_INVALID_SHAPE == 3
+    payload = _json(stdout)
+    assert payload["valid"] is False and payload["self_intersections"] == 41
+    assert "warning: the shape is not valid" in err and "Traceback" not in err
+    assert load_mesh(tmp_path / "s.ply").n_faces == payload["faces"]

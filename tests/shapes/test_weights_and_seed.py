@@ -11,7 +11,7 @@ from pydantic import ValidationError
 from shared.errors import InvalidInput, UnknownKey
 from shared.schemas import ShapeWeights, WeightMode
 from shared.shapes.library import SeedLibrary, load_library
-from shared.shapes.seed import ShapeCache, shoot_seed
+from shared.shapes.seed import ShapeCache, shoot_momentum, shoot_seed
 from shared.shapes.weights import combine_momenta, parse_weights
 
 
@@ -84,14 +84,37 @@ def test_extrapolating_four_natural_bases_does_not_self_intersect(seeds_dir: Pat
     from shared.shapes.quality import count_self_intersections
 
     lib = load_library("natural5000", [seeds_dir])
-    # Four of the paper's bases (first specimens of species 4-7). Not every such blend is
-    # clean on the 5000-vertex template: seed00-seed30 at 0.5 each gives 32 intersecting
-    # pairs (seed70 alone 41), all between triangles two rings apart where the wing tips
-    # stretch triangles to twice the median edge. The map itself is sound: the template
-    # subdivided twice (78611 vertices) and flowed along the same geodesics gives 0 and 3.
-    # The paper notes such discretisation folds (Sec. 5.1).
+    # Four of the paper's bases (first specimens of species 4-7), extrapolated.
     bases = ("seed40", "seed50", "seed60", "seed70")
     w = ShapeWeights(weights=dict.fromkeys(bases, 0.5), mode=WeightMode.arbitrary)
     shape = shoot_seed(lib, w)
     assert np.ptp(shape.mesh.vertices, axis=0).max() > 1.5  # an extrapolated, real shape
     assert count_self_intersections(shape.mesh) == 0
+
+
+@pytest.mark.slow
+def test_folded_natural_shapes_are_unfolded_or_refused(seeds_dir: Path) -> None:
+    from shared.errors import InfeasibleDesign
+    from shared.shapes.quality import count_self_intersections
+    from shared.shapes.unfold import UnfoldSettings
+
+    lib = load_library("natural5000", [seeds_dir])
+    # on the template's own mesh seed00-seed30 at 0.5 each meets itself (32 pairs of faces,
+    # where the wing tips stretch triangles): the simulated mesh is refined there
+    w = ShapeWeights(
+        weights=dict.fromkeys(("seed00", "seed10", "seed20", "seed30"), 0.5),
+        mode=WeightMode.arbitrary,
+    )
+    with pytest.raises(InfeasibleDesign) as refused:
+        shoot_seed(lib, w, unfolding=UnfoldSettings(max_rounds=0))
+    assert refused.value.reason == "self-intersection"
+    assert "32 pairs of faces" in str(refused.value)
+    shape = shoot_seed(lib, w)
+    assert shape.refinement_rounds > 0 and shape.self_intersections == 0
+    assert count_self_intersections(shape.mesh) == 0
+    assert lib.template.n_faces < shape.mesh.n_faces <= 1.5 * lib.template.n_faces
+    # the template's vertices keep their places and their shot positions
+    plain = shoot_momentum(lib.template, combine_momenta(lib, w), unfolding=None)
+    np.testing.assert_array_equal(
+        shape.mesh.vertices[: lib.template.n_vertices], plain.mesh.vertices
+    )
