@@ -162,6 +162,7 @@ def fit(
             "iterations": result.iterations,
             "data_term": result.data_term,
             "mean_distance": result.mean_distance,
+            "relative_distance": result.relative_distance,
             "kinetic_energy": result.kinetic_energy,
             "vertices": base.n_vertices,
         }

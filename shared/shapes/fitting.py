@@ -79,6 +79,8 @@ class FitResult:
     mean_distance: float
     """Symmetric mean vertex-to-surface distance between the shape and the target."""
     history: list[float] = field(default_factory=list)
+    relative_distance: float = float("nan")
+    """``mean_distance`` over the target's bounding-box diagonal."""
 
 
 def mean_surface_distance(a: TriangleMesh, b: TriangleMesh) -> float:
@@ -227,6 +229,7 @@ def _fit(
         q1 = exp_map_torch(q0, p, sigma=settings.sigma, steps=settings.steps, backend=backend)
     shape = template.with_vertices(q1.cpu().numpy().astype(np.float64))
     seconds = time.perf_counter() - start
+    distance = mean_surface_distance(shape, target)
     return FitResult(
         momentum=momentum,
         shape=shape,
@@ -234,6 +237,7 @@ def _fit(
         iterations=done,
         data_term=data_value,
         kinetic_energy=kinetic,
-        mean_distance=mean_surface_distance(shape, target),
+        mean_distance=distance,
         history=history,
+        relative_distance=distance / diag,
     )

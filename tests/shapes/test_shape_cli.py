@@ -87,6 +87,9 @@ def test_fit_reports_its_figures(tmp_path: Path) -> None:
     assert code == 0, err
     payload = _json(stdout)
     assert {"seconds", "iterations", "data_term", "mean_distance"} <= set(payload)
+    lo, hi = target.vertices.min(axis=0), target.vertices.max(axis=0)
+    diagonal = float(np.linalg.norm(hi - lo))
+    assert np.isclose(payload["relative_distance"], payload["mean_distance"] / diagonal)
     assert np.load(out).shape == (37, 3)
 
 
