@@ -36,7 +36,7 @@ class UnfoldSettings:
     """Refinement rounds at most; a mesh still meeting itself after them is reported."""
     ring: int = 1
     """Layers of neighbouring faces refined with the faces that meet."""
-    max_growth: float = 0.5
+    max_growth: float = 2.0
     """Refinement stops before the faces would exceed (1 + this) × the template's: a shape
     that needs more (two sheets pressed together, not stretched triangles) is reported, and
     the simulator's work, which grows with the faces, stays bounded."""
