@@ -16,13 +16,13 @@ from shared.shapes.fitting import FitResult, FitSettings, fit_momentum
 from shared.shapes.library import write_library
 from shared.shapes.template import disk_template
 
-BUILTIN_TEMPLATE_RADIUS = 0.54
-"""Radius of the built-in library's disk template, template units (the committed library's).
-Known limit: wings grow from the rim, and template points closer than about one kernel width
-σ = 0.6 move together; the five-winged target's rim spacing here, 2π·0.54/5 ≈ 0.68 ≈ σ,
-merges its fit into three wings. A radius of 1.0 separates all five, but then compressing
-the wider centre into the nut folds the single- and paired-wing fits (self-intersections:
-27 and 4 at 16 rings, 7 and 1 at 24 rings), so it is not the default yet."""
+BUILTIN_TEMPLATE_RADIUS = 0.9
+"""Radius of the built-in library's disk template, template units. Wings grow from the rim,
+and template points closer than about one kernel width σ = 0.6 move together: at the natural
+template's radius 0.54 the five-winged target's rim spacing, 2π·0.54/5 ≈ 0.68 ≈ σ, merged
+its fit into three wings (0.75 still gives four). At 0.9 (spacing 1.13 ≈ 1.9σ) all five
+separate, and no fit folds where the wider centre is drawn into the nut (a radius of 1.0
+did: 27 and 4 intersecting pairs in the single- and paired-wing fits)."""
 
 BUILTIN_TEMPLATE_RINGS = 16
 """Rings of the built-in template (817 vertices, edge ≈ 0.034 ≪ σ)."""

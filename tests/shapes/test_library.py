@@ -131,18 +131,13 @@ def test_release_file_that_needs_pickle_is_refused(tmp_path: Path, small_templat
         import_release([bad], small_template, tmp_path / "out")
 
 
-FIVE_WINGS_PENDING = pytest.mark.xfail(
-    strict=True,
-    reason="the committed five_wings fit merged into three wings: the radius-0.54 template's "
-    "rim spacing is about σ (see shared.shapes.builtin_build.BUILTIN_TEMPLATE_RADIUS)",
-)
-
-
 @pytest.mark.parametrize(
-    "key, wings", [("three_wings", 3), pytest.param("five_wings", 5, marks=FIVE_WINGS_PENDING)]
+    "key, wings", [("paired_wings", 2), ("three_wings", 3), ("five_wings", 5)]
 )
 def test_builtin_winged_seeds_have_their_wings(key: str, wings: int) -> None:
-    # the five-winged fit once merged into three wings (template rim spacing ≈ σ)
+    # the five-winged fit once merged into three wings (template rim spacing ≈ σ); the
+    # template's own mesh, not refined, must not fold either (at the nut, where the
+    # template's centre is drawn in)
     lib = load_library("builtin")
     shot = exp_map(lib.template.vertices, lib.momentum(key)).points.astype(np.float64)
     shape = lib.template.with_vertices(shot)

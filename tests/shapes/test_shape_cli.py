@@ -99,7 +99,7 @@ def test_library_list(tmp_path: Path) -> None:
     names = [lib["name"] for lib in _json(stdout)["libraries"]]
     assert "builtin" in names
     code, stdout, _ = _run("library", "list", "--library", "builtin", "--json")
-    assert code == 0 and "single_wing" in _json(stdout)["keys"]
+    assert code == 0 and {"single_wing", "five_wings"} <= set(_json(stdout)["keys"])
 
 
 def test_library_import_of_the_release(seeds_dir: Path, tmp_path: Path) -> None:
