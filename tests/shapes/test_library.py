@@ -131,9 +131,7 @@ def test_release_file_that_needs_pickle_is_refused(tmp_path: Path, small_templat
         import_release([bad], small_template, tmp_path / "out")
 
 
-@pytest.mark.parametrize(
-    "key, wings", [("paired_wings", 2), ("three_wings", 3), ("five_wings", 5)]
-)
+@pytest.mark.parametrize("key, wings", [("paired_wings", 2), ("three_wings", 3), ("five_wings", 5)])
 def test_builtin_winged_seeds_have_their_wings(key: str, wings: int) -> None:
     # the five-winged fit once merged into three wings (template rim spacing ≈ σ); the
     # template's own mesh, not refined, must not fold either (at the nut, where the
