@@ -7,7 +7,8 @@ From q(0) = template vertices and p(0) = momenta, integrate on t ∈ [0, 1]
 with Ralston's two-stage Runge-Kutta method (stage at 2/3 dt, weights 1/4 and 3/4), exactly as
 the natural library was made (../shared/seeds/README.md). Extra points (the nut at the
 template's origin, a finer mesh) ride along the same geodesic: dx/dt = Σ_j K(x, q_j) p_j,
-carrying no momentum of their own, so they do not change the shape.
+carrying no momentum of their own, so they do not change the shape; a geodesic shot with
+``keep_path`` can carry more of them later (:func:`carry`, used to refine a folded mesh).
 
 The integrator is written once, on numpy arrays, for every backend
 (:mod:`shared.shapes.kernels`); :func:`exp_map_torch` is the differentiable twin Log* uses.
