@@ -10,6 +10,15 @@ converges to the surface. :func:`unfold` does this round by round, only around t
 that meet (and ``ring`` layers of their neighbours), so the simulated mesh grows by a few
 percent of its faces where a uniform subdivision would multiply them by 4 per level.
 
+On the natural 5000-vertex library this leaves every seed shot alone but one, and every
+blend of four of the paper's eight bases at 0.5 each, free of self-intersections; about
+half of them need refinement, the median shape none, the mean +4 % (seeds) and +6 %
+(blends) faces, the most +48 % and +182 %. The lattice's cut links do not grow with the
+faces (they are set by the lattice), so the simulator's cost hardly changes. The one seed
+left, a boat-shaped Scaphium wallichii (``seed120``), presses two sheets together along its
+midrib, where refinement does not converge within ``max_growth``: it is reported, and a
+task records it as infeasible.
+
 The refinement is red-green: a face with all three edges marked splits into four similar
 ones, a face with one marked edge into two (which keeps the mesh conforming); a face with
 two marked edges gets its third marked too. New vertices are edge midpoints *in the
