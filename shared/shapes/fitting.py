@@ -13,6 +13,7 @@ stage sees the target's overall shape and the last its details.
 
 from __future__ import annotations
 
+import contextlib
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -21,7 +22,12 @@ from typing import Any
 import numpy as np
 
 from shared.errors import InvalidInput
-from shared.shapes.kernels import DEFAULT_SIGMA, KernelBackend, resolve_backend
+from shared.shapes.kernels import (
+    DEFAULT_SIGMA,
+    KernelBackend,
+    resolve_backend,
+    stdout_to_stderr,
+)
 from shared.shapes.mesh import TriangleMesh
 from shared.shapes.shooting import DEFAULT_STEPS, exp_map_torch
 from shared.shapes.varifold import VarifoldKernel, face_measure, inner, varifold_distance
@@ -73,6 +79,8 @@ class FitResult:
     mean_distance: float
     """Symmetric mean vertex-to-surface distance between the shape and the target."""
     history: list[float] = field(default_factory=list)
+    relative_distance: float = float("nan")
+    """``mean_distance`` over the target's bounding-box diagonal."""
 
 
 def mean_surface_distance(a: TriangleMesh, b: TriangleMesh) -> float:
@@ -110,8 +118,11 @@ def fit_momentum(
     threads = torch.get_num_threads()
     if template.n_faces * max(template.n_faces, target.n_faces) < SMALL_PROBLEM_PAIRS:
         torch.set_num_threads(1)
+    # KeOps compiles the gradient's formulas in the backward pass, printing on stdout
+    quiet = stdout_to_stderr() if backend.name == "keops" else contextlib.nullcontext()
     try:
-        return _fit(template, target, settings, backend, initial, progress)
+        with quiet:
+            return _fit(template, target, settings, backend, initial, progress)
     finally:
         torch.set_num_threads(threads)
 
@@ -218,6 +229,7 @@ def _fit(
         q1 = exp_map_torch(q0, p, sigma=settings.sigma, steps=settings.steps, backend=backend)
     shape = template.with_vertices(q1.cpu().numpy().astype(np.float64))
     seconds = time.perf_counter() - start
+    distance = mean_surface_distance(shape, target)
     return FitResult(
         momentum=momentum,
         shape=shape,
@@ -225,6 +237,7 @@ def _fit(
         iterations=done,
         data_term=data_value,
         kinetic_energy=kinetic,
-        mean_distance=mean_surface_distance(shape, target),
+        mean_distance=distance,
         history=history,
+        relative_distance=distance / diag,
     )

@@ -87,6 +87,9 @@ def test_fit_reports_its_figures(tmp_path: Path) -> None:
     assert code == 0, err
     payload = _json(stdout)
     assert {"seconds", "iterations", "data_term", "mean_distance"} <= set(payload)
+    lo, hi = target.vertices.min(axis=0), target.vertices.max(axis=0)
+    diagonal = float(np.linalg.norm(hi - lo))
+    assert np.isclose(payload["relative_distance"], payload["mean_distance"] / diagonal)
     assert np.load(out).shape == (37, 3)
 
 
@@ -96,7 +99,7 @@ def test_library_list(tmp_path: Path) -> None:
     names = [lib["name"] for lib in _json(stdout)["libraries"]]
     assert "builtin" in names
     code, stdout, _ = _run("library", "list", "--library", "builtin", "--json")
-    assert code == 0 and "single_wing" in _json(stdout)["keys"]
+    assert code == 0 and {"single_wing", "five_wings"} <= set(_json(stdout)["keys"])
 
 
 def test_library_import_of_the_release(seeds_dir: Path, tmp_path: Path) -> None:
@@ -149,3 +152,59 @@ def test_bad_release_file_is_refused(tmp_path: Path, raw_files: tuple[Path, Path
         ["library", "import", str(bad), "--template", str(t_path), "--out", str(tmp_path / "o")],
         "seed11.pt: holds a list",
     )
+
+
+def _keops_can_compile() -> str | None:
+    """Why KeOps cannot build its kernels here, or None when it can."""
+    import importlib.util
+    import shutil
+
+    if importlib.util.find_spec("pykeops") is None:
+        return "pykeops is not installed"
+    if shutil.which("g++") is None and shutil.which("c++") is None:
+        return "pykeops needs a C++ compiler to build its kernels"
+    return None
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(_keops_can_compile() is not None, reason=str(_keops_can_compile()))
+def test_keops_shoot_prints_only_its_json(tmp_path: Path) -> None:
+    # KeOps prints its warnings and build lines on stdout (from Python and its compiler):
+    # in a separate process, on file descriptor 1, they would precede the JSON object
+    import subprocess
+    import sys
+
+    command = [sys.executable, "-c", "from services.cli import main; main()"]
+    args = ["shape", "shoot", "--library", "builtin", "--weights", "single_wing=1"]
+    args += ["--backend", "keops", "--out", str(tmp_path / "k.ply"), "--json"]
+    done = subprocess.run(command + args, capture_output=True, text=True, timeout=900)
+    assert done.returncode == 0, done.stderr
+    payload = json.loads(done.stdout)
+    assert payload["vertices"] == load_mesh(tmp_path / "k.ply").n_vertices
+
+
+def test_library_build_needs_a_folder_and_spares_the_shipped_library(tmp_path: Path) -> None:
+    from shared.shapes.library import BUILTIN_DIR
+
+    before = (BUILTIN_DIR / "momenta.npz").stat().st_mtime_ns
+    _refused(["library", "build"], "give --out DIR")
+    _refused(["library", "build", "--out", str(BUILTIN_DIR)], "--replace-builtin")
+    _refused(["library", "build", "--out", str(tmp_path), "--replace-builtin"], "not both")
+    assert (BUILTIN_DIR / "momenta.npz").stat().st_mtime_ns == before
+
+
+@pytest.mark.slow
+def test_an_invalid_shape_is_written_and_exits_with_its_own_status(
+    tmp_path: Path, seeds_dir: Path
+) -> None:
+    from services.cli.shape import EXIT_INVALID_SHAPE
+
+    # seed70 on the template's own mesh (no unfolding) meets itself at its wing tip
+    args = ["shape", "shoot", "--library", str(seeds_dir / "natural5000"), "--weights"]
+    args += ["seed70=1", "--no-unfold", "--out", str(tmp_path / "s.ply"), "--json"]
+    code, stdout, err = _run(*args)
+    assert code == EXIT_INVALID_SHAPE == 3
+    payload = _json(stdout)
+    assert payload["valid"] is False and payload["self_intersections"] == 41
+    assert "warning: the shape is not valid" in err and "Traceback" not in err
+    assert load_mesh(tmp_path / "s.ply").n_faces == payload["faces"]
