@@ -148,7 +148,20 @@ class SimulationSpec(Contract):
         description="Smagorinsky constant of the lattice's subgrid eddy viscosity (0: none); "
         "it keeps τ ≈ 0.5 stable next to walls",
     )
+    mass_model: str = Field(
+        "shell",
+        description="how the mass is spread over the shape: shell, paper or natural "
+        "(shared.sim.masses)",
+    )
     arch: Literal["cpu", "cuda", "auto"] = "cpu"
+
+    @field_validator("mass_model")
+    @classmethod
+    def _known_mass_model(cls, name: str) -> str:
+        from shared.sim.masses import get_mass_model
+
+        get_mass_model(name)  # InvalidInput (a ValueError) naming the known models
+        return name
 
     @model_validator(mode="after")
     def _check_limits(self, info: ValidationInfo) -> SimulationSpec:

@@ -26,6 +26,9 @@ VEIN_HELP = "+x or -x: give a wing laid along y a leading-edge vein on that edge
 DEFAULT_VEIN_FRACTION = 0.3
 """Vein share of ``--vein`` without ``--vein-fraction``: mid-window of docs/fidelity.md §5."""
 
+MASS_MODEL_HELP = "how the mass is spread: shell, paper or natural (default: the spec's)"
+"""Help of ``--mass-model`` (``shared.sim.masses``)."""
+
 REFINE_HELP = "run the same flight on a lattice K times finer in space and time"
 """Help of ``--refine``: --grid, --steps and --every count cells and steps at the default
 resolution; the run uses K times as many."""
@@ -107,6 +110,7 @@ def simulate_command(
     vein_fraction: float | None = typer.Option(
         None, "--vein-fraction", help="share of the shell's mass on the --vein edge (0.3)"
     ),
+    mass: str | None = typer.Option(None, "--mass-model", help=MASS_MODEL_HELP),
     euler: str | None = typer.Option(None, "--euler", help="Euler angles a,b,c (rad)"),
     velocity: str | None = typer.Option(None, "--velocity", help="launch velocity x,y,z (m/s)"),
     angular_momentum: str | None = typer.Option(
@@ -122,6 +126,7 @@ def simulate_command(
     """Simulate one flight of a seed and write its trajectory."""
     with command_errors():
         from shared.schemas import InitialCondition, SimulationSpec
+        from shared.sim.rigid import mass_model
         from shared.sim.simulator import RunOptions, simulate
 
         cfg = settings()
@@ -136,6 +141,7 @@ def simulate_command(
                 "arch": arch,
                 "record_every": max(1, min(100, steps // 10)),
                 "vein_fraction": vein_fraction or 0.0,
+                **({"mass_model": mass} if mass is not None else {}),
             },
             context={"limits": cfg.limits},
         ).refined(refine, cfg.limits)
@@ -148,6 +154,7 @@ def simulate_command(
             raise InvalidInput(f"--every must be at least 1, got {every}")
         seed_mesh, nut, source = _seed_shape(library, weights, mode, mesh)
         vein = None if vein_edge is None else _leading_edge(seed_mesh, vein_edge)
+        model = mass_model(seed_mesh, nut, spec, vein)
         chosen = _kernels(kernels)
         options = RunOptions(threads=cfg.cpu_threads, kernels=chosen)
         writer = None
@@ -171,6 +178,7 @@ def simulate_command(
             "png": str(png) if png else None,
             "flow_frames": [str(p) for p in writer.written] if writer else [],
             "vein": {"edge": vein_edge, "fraction": vein_fraction} if vein_edge else None,
+            "mass_model": describe_mass_model(model, spec),
             "steps": int(traj.diagnostics["steps"]),
             "final_position": traj.final_position,
             "final_velocity": traj.velocity[-1],
@@ -186,6 +194,20 @@ def simulate_command(
                 f"{traj.diagnostics['mlups']:.1f} MLUPS, {traj.diagnostics['wall_seconds']:.1f} s"
             ),
         )
+
+
+def describe_mass_model(model: Any, spec: Any) -> dict[str, Any]:
+    """The JSON of a MassModel: name, nut and centre of mass (template units, the shape's
+    own frame), inertia about the centre of mass (kg·m², the same axes), vein size."""
+    scale = spec.cells_per_unit * spec.dx
+    return {
+        "name": spec.mass_model,
+        "mass": model.mass,
+        "nut": ((model.nut + model.center) / scale).tolist(),
+        "center_of_mass": (model.center / scale).tolist(),
+        "inertia": model.inertia.tolist(),
+        "vein_vertices": len(model.vein),
+    }
 
 
 def plot_trajectory(traj: Any, path: Path) -> None:
@@ -270,6 +292,7 @@ def fidelity_command(
     grid: int = typer.Option(41, "--grid", help="lattice edge in cells"),
     refine: int = typer.Option(1, "--refine", min=1, help=REFINE_HELP),
     seeds: str | None = typer.Option(None, "--seeds", help="keys, default seed00,...,seed70"),
+    mass: str | None = typer.Option(None, "--mass-model", help=MASS_MODEL_HELP),
     as_json: bool = typer.Option(False, "--json", help="print one JSON object"),
 ) -> None:
     """The 8 base natural seeds released from rest: descent, spin, motion pattern."""
@@ -281,7 +304,12 @@ def fidelity_command(
 
         cfg = settings()
         spec = SimulationSpec.model_validate(
-            {"grid": grid, "steps": steps, "record_every": max(1, min(50, steps // 20))},
+            {
+                "grid": grid,
+                "steps": steps,
+                "record_every": max(1, min(50, steps // 20)),
+                **({"mass_model": mass} if mass is not None else {}),
+            },
             context={"limits": cfg.limits},
         ).refined(refine, cfg.limits)
         keys = tuple(k.strip() for k in seeds.split(",")) if seeds else BASE_SEEDS
@@ -290,7 +318,10 @@ def fidelity_command(
         )
         payload = {
             "out": str(out),
-            "seeds": [asdict(s) for s in summaries],
+            "mass_model": spec.mass_model,
+            "seeds": [
+                asdict(s) | {"descent": s.descent_speed, "spin": s.spin_rate} for s in summaries
+            ],
             "measured": {
                 k: {"descent_speed": v[0], "spin_rate": v[1], "source": v[2]}
                 for k, v in MEASURED.items()
@@ -300,7 +331,8 @@ def fidelity_command(
             payload,
             as_json,
             human="\n".join(
-                f"{s.key}: {s.descent_speed:.2f} m/s, {s.spin_rate:.1f} rad/s, {s.pattern}"
+                f"{s.key}: {s.descent_speed:.2f} m/s, {s.spin_rate:.1f} rad/s"
+                f"{'' if s.spin_sign_held else ' (sign changes)'}, {s.pattern}"
                 for s in summaries
             ),
         )

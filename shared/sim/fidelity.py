@@ -55,6 +55,8 @@ class FlightSummary:
     """Mean −v_z over the tail of the flight, m/s."""
     spin_rate: float
     """Mean |ω_z| over the tail, rad/s."""
+    spin_sign_held: bool
+    """ω_z kept one sign over the whole tail (a steady spin, not a tumble)."""
     lateral_sway: float
     """Standard deviation of the horizontal velocity over the tail, m/s."""
     axis_offset: float
@@ -78,7 +80,9 @@ def summarise(
     n = len(traj.t)
     tail = slice(max(0, int(n * (1 - thresholds.tail_fraction))), n)
     descent = float(-traj.velocity[tail, 2].mean())
-    spin = float(np.abs(traj.angular_velocity[tail, 2]).mean())
+    spin_z = traj.angular_velocity[tail, 2]
+    spin = float(np.abs(spin_z).mean())
+    held = bool(np.all(spin_z > 0) or np.all(spin_z < 0))
     sway = float(np.linalg.norm(traj.velocity[tail, :2].std(axis=0)))
     planform = 0.5 * (mesh.vertices.min(axis=0) + mesh.vertices.max(axis=0))
     radius = float(np.linalg.norm(mesh.vertices - center_of_mass, axis=1).max())
@@ -91,7 +95,9 @@ def summarise(
         )
     else:
         pattern = "oscillating descent" if sway >= thresholds.sway_m_s else "steady descent"
-    return FlightSummary(key, descent, spin, sway, offset, pattern, float(traj.position[-1, 2]))
+    return FlightSummary(
+        key, descent, spin, held, sway, offset, pattern, float(traj.position[-1, 2])
+    )
 
 
 def run_fidelity(
@@ -118,8 +124,7 @@ def run_fidelity(
     trajectories: dict[str, Trajectory] = {}
     for key in keys:
         seed = shoot_seed(library, ShapeWeights(weights={key: 1.0}))
-        model = mass_model(seed.mesh, seed.nut, spec)
-        com = model.center / (spec.cells_per_unit * spec.dx)
+        com = mass_model(seed.mesh, seed.nut, spec).center / (spec.cells_per_unit * spec.dx)
         try:
             traj = simulate(seed.mesh, seed.nut, InitialCondition(), spec)
         except SimulationDiverged as exc:
@@ -128,6 +133,7 @@ def run_fidelity(
                     key,
                     float("nan"),
                     float("nan"),
+                    False,
                     float("nan"),
                     float("nan"),
                     "diverged",

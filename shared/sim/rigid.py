@@ -3,13 +3,12 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any, Protocol
 
 import numpy as np
 
-from shared.errors import InvalidInput, InvalidMesh
 from shared.schemas import SimulationSpec
 from shared.shapes.mesh import TriangleMesh
 
@@ -25,12 +24,16 @@ class MassModel:
     - ``center``: (3,) float64, centre of mass in the body frame, m
     - ``inertia``: (3, 3) float64, inertia tensor about the centre of mass, kg·m²
     - ``vertices``: (V, 3) float64, mesh vertices relative to the centre of mass, m
+    - ``nut``: (3,) float64, where the model put the nut, body frame, m
+    - ``vein``: (k,) int64, the vertices that carry a leading-edge vein (empty: none)
     """
 
     mass: float
     center: np.ndarray
     inertia: np.ndarray
     vertices: np.ndarray
+    nut: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    vein: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
 
     @cached_property
     def inertia_inverse(self) -> np.ndarray:
@@ -49,63 +52,13 @@ def mass_model(
     spec: SimulationSpec,
     vein: np.ndarray | None = None,
 ) -> MassModel:
-    """Shell mass spread by area, the nut a small sphere at ``nut`` (template units).
+    """The mass properties of ``mesh`` (template units, scaled by ``spec.cells_per_unit``
+    cells of ``spec.dx`` m per unit) under the model ``spec.mass_model`` names (see
+    ``shared.sim.masses``); ``nut`` (3,) is the shot nut, ``vein`` (k,) int vertex indices
+    of a leading-edge vein given with the seed (``spec.vein_fraction``)."""
+    from shared.sim.masses import get_mass_model
 
-    The template is scaled by ``spec.cells_per_unit`` cells (of ``spec.dx`` m) per unit.
-    Each triangle carries its area share of the shell mass with its exact second moment.
-    With ``spec.vein_fraction`` > 0, that share of the shell mass sits instead on the
-    ``vein``, (k,) int vertex indices (a leading-edge vein), as equal point masses.
-    """
-    scale = spec.cells_per_unit * spec.dx
-    v = np.asarray(mesh.vertices, np.float64) * scale
-    tri = v[mesh.faces]
-    areas = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
-    total_area = float(areas.sum())
-    m_nut = spec.seed_mass * spec.nut_fraction
-    m_shell = spec.seed_mass - m_nut
-    nut_m = np.asarray(nut, np.float64).reshape(3) * scale
-    if total_area <= 0:
-        raise InvalidMesh("the seed mesh has zero area")
-    sigma = m_shell / total_area  # kg per m²
-    # second moments Σ m x xᵀ of each uniform triangle: A/12 (Σ v vᵀ + s sᵀ), s = Σ v
-    s = tri.sum(axis=1)
-    second = (areas[:, None, None] / 12.0) * (
-        np.einsum("tki,tkj->tij", tri, tri) + np.einsum("ti,tj->tij", s, s)
-    )
-    shell_first = sigma * (areas[:, None] * s / 3.0).sum(axis=0)
-    shell_second = sigma * second.sum(axis=0)
-    if spec.vein_fraction > 0:
-        shell_first, shell_second = _with_vein(
-            shell_first, shell_second, v, vein, spec.vein_fraction, m_shell
-        )
-    center = (shell_first + m_nut * nut_m) / spec.seed_mass
-    outer = shell_second + m_nut * np.outer(nut_m, nut_m)
-    cov = outer - spec.seed_mass * np.outer(center, center)  # Σ m (x−c)(x−c)ᵀ
-    inertia = np.trace(cov) * np.eye(3) - cov
-    r_nut = NUT_RADIUS_CELLS * spec.dx
-    inertia += 0.4 * m_nut * r_nut**2 * np.eye(3)
-    return MassModel(spec.seed_mass, center, inertia, v - center)
-
-
-def _with_vein(
-    first: np.ndarray,
-    second: np.ndarray,
-    v: np.ndarray,
-    vein: np.ndarray | None,
-    fraction: float,
-    m_shell: float,
-) -> tuple[np.ndarray, np.ndarray]:
-    """The shell's first and second moments (Σ m x, Σ m x xᵀ) with ``fraction`` of its mass
-    ``m_shell`` moved from the uniform sheet onto equal point masses at ``v[vein]`` (m)."""
-    idx = np.asarray(vein if vein is not None else [], np.int64).reshape(-1)
-    if len(idx) == 0:
-        raise InvalidInput("vein_fraction > 0 needs the seed's vein vertices")
-    if idx.min() < 0 or idx.max() >= len(v):
-        raise InvalidInput(f"vein vertex indices out of range [0, {len(v)})")
-    points = v[idx]
-    each = fraction * m_shell / len(idx)
-    keep = 1.0 - fraction
-    return keep * first + each * points.sum(axis=0), keep * second + each * points.T @ points
+    return get_mass_model(spec.mass_model)(mesh, nut, spec, vein)
 
 
 def euler_matrix(euler: tuple[float, float, float] | np.ndarray) -> np.ndarray:
