@@ -28,7 +28,8 @@ import numpy as np
 from shared.shapes.mesh import TriangleMesh
 
 BALL_SHARE = 0.05
-"""Radius of the thickness ball, as a share of the seed's largest extent."""
+"""Radius of the thickness ball, as a share of the seed's size (twice the largest distance
+of a vertex from the centroid: the same in any orientation)."""
 BULB_CONTRAST = 2.0
 """A nut is identified only where the thickest point is this many times the median."""
 BULB_LEVEL = 0.5
@@ -87,7 +88,7 @@ def find_anatomy(mesh: TriangleMesh) -> Anatomy:
 def _anatomy(vertex_bytes: bytes, face_bytes: bytes, n_vertices: int) -> Anatomy:
     v = np.frombuffer(vertex_bytes, np.float64).reshape(n_vertices, 3)
     mesh = TriangleMesh(v, np.frombuffer(face_bytes, np.int64).reshape(-1, 3))
-    extent = float(np.ptp(v, axis=0).max())
+    extent = 2.0 * float(np.linalg.norm(v - v.mean(axis=0), axis=1).max())
     thick = local_thickness(v, BALL_SHARE * extent)
     areas = _vertex_areas(mesh)
     top = int(np.argmax(thick))

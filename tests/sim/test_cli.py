@@ -133,6 +133,35 @@ def test_simulate_refuses_bad_input_with_exit_2(tmp_path: Path, taichi_cpu: str)
     assert bad.exit_code == 2 and "--euler" in bad.output
 
 
+def test_simulate_reports_the_mass_model_and_refuses_an_unknown_one(tmp_path: Path) -> None:
+    from shared.shapes.procedural import procedural_targets
+
+    wing, disk = tmp_path / "wing.ply", tmp_path / "disk.ply"
+    save_mesh(procedural_targets()["single_wing"], wing)
+    save_mesh(flat_disk(1.0), disk)
+    common = ["--steps", "5", "--grid", "24", "--json", "--out", str(tmp_path / "t.npz")]
+    reports = {}
+    for name in ("shell", "paper", "natural"):
+        result = runner.invoke(
+            app, ["simulate", "--mesh", str(wing), "--mass-model", name, *common]
+        )
+        assert result.exit_code == 0, result.output
+        reports[name] = json.loads(result.stdout)["mass_model"]
+        assert reports[name]["name"] == name
+        assert np.asarray(reports[name]["inertia"]).shape == (3, 3)
+    # shell and paper put the bare mesh's nut at its origin; natural finds the bulb
+    assert reports["shell"]["nut"] == [0.0, 0.0, 0.0] == reports["paper"]["nut"]
+    assert reports["natural"]["vein_vertices"] > 0 and reports["shell"]["vein_vertices"] == 0
+    # a flat disk has no bulb: the documented fallback, the nut at its centroid, no vein
+    flat = runner.invoke(app, ["simulate", "--mesh", str(disk), "--mass-model", "natural", *common])
+    assert flat.exit_code == 0, flat.output
+    fallback = json.loads(flat.stdout)["mass_model"]
+    np.testing.assert_allclose(fallback["nut"], 0.0, atol=1e-9)
+    assert fallback["vein_vertices"] == 0
+    bad = runner.invoke(app, ["simulate", "--mesh", str(disk), "--mass-model", "lead", *common])
+    assert bad.exit_code == 2 and "unknown mass model 'lead'" in bad.output
+
+
 def test_bench_lbm_prints_one_json_object(taichi_cpu: str) -> None:
     result = runner.invoke(
         app,
