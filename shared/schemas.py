@@ -142,11 +142,11 @@ class SimulationSpec(Contract):
     record_every: int = Field(100, ge=1, description="trajectory sample every k steps")
     mach_limit: Finite = Field(0.4, gt=0, le=1, description="refuse/abort above this Mach")
     smagorinsky: Finite = Field(
-        0.14,
+        0.0,
         ge=0,
         le=1,
-        description="Smagorinsky constant of the lattice's subgrid eddy viscosity (0: none); "
-        "it keeps τ ≈ 0.5 stable next to walls",
+        description="Smagorinsky constant of the lattice's subgrid eddy viscosity (0: none, "
+        "the molecular viscosity everywhere; docs/fidelity.md §6)",
     )
     mass_model: str = Field(
         "shell",

@@ -82,3 +82,48 @@ def test_a_wing_with_a_leading_edge_vein_autorotates_led_by_its_heavy_edge() -> 
     wing_spin = np.abs(plus_x[tail, 2]).mean()
     assert wing_spin > 10.0  # rad/s
     assert np.abs(disk[tail, 2]).mean() < 0.1 * wing_spin
+
+
+@pytest.mark.slow
+def test_paper_masses_fall_as_far_as_the_public_code(seeds_dir: Path) -> None:
+    """The peer check: with the public code's mass model (``paper``) seed70 falls from rest
+    for 3000 steps (0.3 s) as far as the public code's own solver does, 0.35 m (its figure
+    on a CPU), to 10 %: lattice, cut cells and coupling agree with the reference."""
+    from shared.shapes.library import load_library
+    from shared.shapes.seed import shoot_seed
+    from shared.sim import simulate
+
+    library = load_library("natural5000", search_dirs=[seeds_dir])
+    seed70 = shoot_seed(library, ShapeWeights(weights={"seed70": 1.0}))
+    spec = SimulationSpec(steps=3000, record_every=100, mass_model="paper")
+    flight = simulate(seed70.mesh, seed70.nut, InitialCondition(), spec)
+    assert -flight.position[-1, 2] == pytest.approx(0.35, rel=0.10)
+
+
+AUTOROTATION_SPIN = 10.0
+"""rad/s: the least mean |ω_z| over the last 30 % of a 1-s flight that counts as
+autorotation (issue criterion; measured maples turn at ~100 rad/s)."""
+AUTOROTATION_DESCENT = 1.8
+"""m/s: the fastest mean descent over the same tail that counts as a samara's."""
+
+
+@pytest.mark.slow
+def test_a_natural_single_wing_autorotates_at_the_default_configuration(seeds_dir: Path) -> None:
+    """seed70 (Securidaca inappendiculata) released from rest at the default
+    configuration for 1 s: over the last 0.3 s it spins about the vertical at 10 rad/s or
+    more, never changing sense, and descends at 1.8 m/s or less."""
+    from shared.shapes.library import load_library
+    from shared.shapes.seed import shoot_seed
+    from shared.sim import simulate
+    from shared.sim.fidelity import summarise
+    from shared.sim.rigid import mass_model
+
+    library = load_library("natural5000", search_dirs=[seeds_dir])
+    seed = shoot_seed(library, ShapeWeights(weights={"seed70": 1.0}))
+    spec = SimulationSpec(steps=10_000, record_every=50)
+    flight = simulate(seed.mesh, seed.nut, InitialCondition(), spec)
+    center = mass_model(seed.mesh, seed.nut, spec).center / (spec.cells_per_unit * spec.dx)
+    summary = summarise("seed70", flight, seed.mesh, center)
+    assert summary.spin_sign_held
+    assert summary.spin_rate >= AUTOROTATION_SPIN
+    assert summary.descent_speed <= AUTOROTATION_DESCENT

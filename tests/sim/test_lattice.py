@@ -74,6 +74,33 @@ def test_taylor_green_energy_decays_at_2_nu_k2(kernels: str, storage: Storage) -
     assert rate == pytest.approx(expected, rel=0.03)
 
 
+def test_taylor_green_at_the_flight_settings_decays_at_the_molecular_rate(kernels: str) -> None:
+    """The production collision (τ of the default air and lattice, the default subgrid
+    constant) on a vortex of flight-like amplitude: u₀ = 0.02 lattice (1 m/s, the seed's
+    speed scale), 16³, 1000 steps (the energy falls by about 7 %), fitted past the first
+    100. A subgrid term that acts on smooth flow shows here (C = 0.14: 4.5× the rate)."""
+    from shared.schemas import SimulationSpec
+    from shared.sim.fluid import make_fluid
+    from shared.sim.units import LatticeUnits
+
+    spec = SimulationSpec()
+    tau = LatticeUnits.from_spec(spec).tau(spec.viscosity)
+    nu = (tau - 0.5) / 3.0
+    n, steps = 16, 1000
+    fluid = make_fluid(n, 1, kernels=kernels, tau=tau, smagorinsky=spec.smagorinsky, periodic=True)
+    rho, u, k = _taylor_green(n, 0.02)
+    fluid.set_macroscopic(rho, u)
+    energy = []
+    for _ in range(steps):
+        fluid.step()
+        r, v = fluid.macroscopic()
+        energy.append(float((r * (v**2).sum(-1)).sum()))
+    t = np.arange(1, steps + 1)
+    window = slice(100, steps)
+    rate = -np.polyfit(t[window], np.log(energy)[window], 1)[0]
+    assert rate == pytest.approx(2 * nu * (2 * k**2), rel=0.05)
+
+
 def test_empty_translating_domain_stays_uniform(kernels: str) -> None:
     """The frame accelerates (−ρa on the air) and the far field follows: no gradients."""
     from shared.sim.fluid import PARAMS_WIDTH, make_fluid
