@@ -97,3 +97,32 @@ def test_free_fall_and_torque_free_spin() -> None:
     np.testing.assert_allclose(state.rotation @ state.rotation.T, np.eye(3), atol=1e-12)
     energy = 0.5 * state.angular_momentum @ state.angular_velocity(model)
     assert energy == pytest.approx(energy0, rel=2e-3)
+
+
+def test_the_paper_model_puts_the_nut_at_the_origin_and_the_shell_on_the_vertices() -> None:
+    from shared.shapes.procedural import procedural_targets
+
+    wing = procedural_targets()["single_wing"]
+    spec = SimulationSpec(mass_model="paper")
+    model = mass_model(wing, np.array([5.0, 5.0, 5.0]), spec)  # the shot nut is not used
+    scale = spec.cells_per_unit * spec.dx
+    v = wing.vertices * scale
+    expected = (1 - spec.nut_fraction) * v.mean(axis=0)  # the nut at 0 adds nothing
+    np.testing.assert_allclose(model.center, expected, rtol=1e-12)
+    np.testing.assert_allclose(model.nut + model.center, 0.0, atol=1e-15)
+
+
+def test_the_natural_anatomy_follows_the_shape_through_a_rotation_and_a_mirror() -> None:
+    from shared.shapes.mesh import TriangleMesh
+    from shared.shapes.procedural import procedural_targets
+    from shared.sim.anatomy import find_anatomy
+
+    wing = procedural_targets()["single_wing"]
+    turn = euler_matrix((0.4, -0.7, 1.9)) * np.array([-1.0, 1.0, 1.0])[:, None]  # mirrored
+    moved = TriangleMesh(wing.vertices @ turn.T + np.array([3.0, -2.0, 1.0]), wing.faces)
+    plain, other = find_anatomy(wing), find_anatomy(moved)
+    assert plain.nut_found and other.nut_found and len(plain.vein) > 0
+    np.testing.assert_allclose(turn @ plain.nut + np.array([3.0, -2.0, 1.0]), other.nut, atol=1e-9)
+    np.testing.assert_array_equal(plain.vein, other.vein)
+    # the built-in wing's nut bump sits at its root, the origin
+    assert np.linalg.norm(plain.nut) < 0.1 * np.ptp(wing.vertices, axis=0).max()
