@@ -112,8 +112,9 @@ AUTOROTATION_DESCENT = 1.8
     strict=True,
     reason="measured (docs/fidelity.md §6): at the default configuration (shell masses, "
     "41³, C = 0) seed70 glides nut-first (1.46 m/s, tail |ω_z| 0.7 rad/s); no configuration "
-    "tried reaches the criterion: the natural mass model makes seed70 and seed90 spin "
-    "steadily at 14-17 rad/s but they descend at 1.8-2.5 m/s",
+    "tried makes 5 of the 7 single wings autorotate: the natural mass model brings seed90 to "
+    "the criterion (17.6 rad/s, 1.72 m/s) and seed70 to a steady 13.7 rad/s at 2.42 m/s, "
+    "the other five glide or wobble",
 )
 def test_a_natural_single_wing_autorotates_at_the_default_configuration(seeds_dir: Path) -> None:
     """seed70 (Securidaca inappendiculata) released from rest at the default
