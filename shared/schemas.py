@@ -142,13 +142,26 @@ class SimulationSpec(Contract):
     record_every: int = Field(100, ge=1, description="trajectory sample every k steps")
     mach_limit: Finite = Field(0.4, gt=0, le=1, description="refuse/abort above this Mach")
     smagorinsky: Finite = Field(
-        0.14,
+        0.0,
         ge=0,
         le=1,
-        description="Smagorinsky constant of the lattice's subgrid eddy viscosity (0: none); "
-        "it keeps τ ≈ 0.5 stable next to walls",
+        description="Smagorinsky constant of the lattice's subgrid eddy viscosity (0: none, "
+        "the molecular viscosity everywhere; docs/fidelity.md §6)",
+    )
+    mass_model: str = Field(
+        "shell",
+        description="how the mass is spread over the shape: shell, paper or natural "
+        "(shared.sim.masses)",
     )
     arch: Literal["cpu", "cuda", "auto"] = "cpu"
+
+    @field_validator("mass_model")
+    @classmethod
+    def _known_mass_model(cls, name: str) -> str:
+        from shared.sim.masses import get_mass_model
+
+        get_mass_model(name)  # InvalidInput (a ValueError) naming the known models
+        return name
 
     @model_validator(mode="after")
     def _check_limits(self, info: ValidationInfo) -> SimulationSpec:
