@@ -111,7 +111,7 @@ def run_fidelity(
     """Shoot and release each seed; write ``<key>.npz``, ``summary.json`` and figures."""
     import json
 
-    from shared.errors import SimulationDiverged
+    from shared.errors import InfeasibleDesign, SimulationDiverged
     from shared.schemas import ShapeWeights
     from shared.shapes.library import load_library
     from shared.shapes.seed import shoot_seed
@@ -123,11 +123,11 @@ def run_fidelity(
     summaries: list[FlightSummary] = []
     trajectories: dict[str, Trajectory] = {}
     for key in keys:
-        seed = shoot_seed(library, ShapeWeights(weights={key: 1.0}))
-        com = mass_model(seed.mesh, seed.nut, spec).center / (spec.cells_per_unit * spec.dx)
-        try:
+        try:  # a folded shape, a seed too big for the lattice or a blow-up: a row that says so
+            seed = shoot_seed(library, ShapeWeights(weights={key: 1.0}))
+            com = mass_model(seed.mesh, seed.nut, spec).center / (spec.cells_per_unit * spec.dx)
             traj = simulate(seed.mesh, seed.nut, InitialCondition(), spec)
-        except SimulationDiverged as exc:
+        except (SimulationDiverged, InfeasibleDesign) as exc:
             summaries.append(
                 FlightSummary(
                     key,
@@ -136,7 +136,7 @@ def run_fidelity(
                     False,
                     float("nan"),
                     float("nan"),
-                    "diverged",
+                    "diverged" if isinstance(exc, SimulationDiverged) else "infeasible",
                     float("nan"),
                     str(exc),
                 )
