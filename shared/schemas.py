@@ -120,7 +120,7 @@ MAX_DT_S = 1.0
 
 
 class SimulationSpec(Contract):
-    """Physical and numerical settings of one flight simulation (DESIGN §5 defaults)."""
+    """Physical and numerical settings of one flight simulation (docs/architecture.md §5 defaults)."""
 
     grid: int = Field(41, ge=8, le=512, description="lattice edge in cells (cubic grid)")
     steps: int = Field(10_000, ge=1, le=10_000_000, description="lattice steps to run")
@@ -136,7 +136,7 @@ class SimulationSpec(Contract):
         ge=0,
         lt=1,
         description="share of the shell's mass on its leading-edge vein, for seeds that "
-        "name one (0: the uniform shell of DESIGN §5)",
+        "name one (0: the uniform shell of docs/architecture.md §5)",
     )
     cells_per_unit: Finite = Field(3.0, gt=0, description="lattice cells per template unit")
     record_every: int = Field(100, ge=1, description="trajectory sample every k steps")
@@ -246,7 +246,7 @@ OptimizerKind = Literal["zerograds", "random", "cmaes", "tpe"]
 
 
 class OptimizerSpec(Contract):
-    """The optimiser and its settings (defaults of the paper's public code, DESIGN §6)."""
+    """The optimiser and its settings (defaults of the paper's public code, docs/architecture.md §6)."""
 
     kind: OptimizerKind = "zerograds"
     seed: int = Field(0, ge=0)

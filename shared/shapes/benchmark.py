@@ -22,7 +22,7 @@ from shared.shapes.library import SeedLibrary
 from shared.shapes.shooting import exp_map
 
 PUBLIC_CODE_SECONDS_5000 = 62.5
-"""The paper's public code, one Exp* of a 5000-vertex seed on this machine kind (DESIGN §7)."""
+"""The paper's public code, one Exp* of a 5000-vertex seed on this machine kind (docs/architecture.md §7)."""
 
 
 @dataclass(frozen=True)

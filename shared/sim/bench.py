@@ -15,16 +15,10 @@ from shared.sim.lattice import StorageLayout
 
 
 def bench_mesh() -> tuple[TriangleMesh, np.ndarray, str]:
-    """The seed the benchmark flies: the procedural single wing where the geometry area has
-    it, else a flat disk; returns (mesh, nut, name)."""
-    try:
-        from shared.shapes.procedural import procedural_targets
+    """The seed the benchmark flies, the procedural single wing: (mesh, nut, name)."""
+    from shared.shapes.procedural import procedural_targets
 
-        return procedural_targets()["single_wing"], np.zeros(3), "procedural single_wing"
-    except ImportError:  # pragma: no cover - the geometry area is part of the project
-        from shared.sim.testing import flat_disk
-
-        return flat_disk(2.0), np.zeros(3), "flat disk"
+    return procedural_targets()["single_wing"], np.zeros(3), "procedural single_wing"
 
 
 def bench_lbm(

@@ -1,4 +1,4 @@
-"""The seed as a rigid body: mass model (DESIGN §5) and 6-DoF integration, in SI units."""
+"""The seed as a rigid body: mass model (docs/architecture.md §5) and 6-DoF integration, in SI units."""
 
 from __future__ import annotations
 

@@ -1,6 +1,6 @@
 """The coupled flight simulation: air on a translating grid, the seed's cut cells, 6-DoF.
 
-Per step (DESIGN §1.2, paper Sec. 6): rebuild the cut links for the seed's current
+Per step (docs/architecture.md §1, paper Sec. 6): rebuild the cut links for the seed's current
 orientation; stream–collide the air with the frame's body force −ρa and the far field at
 −v_seed; turn the momentum exchange into force and torque; advance the rigid body (the
 linear acceleration goes to the air next step as the frame's inertial force, the rotation

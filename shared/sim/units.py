@@ -1,4 +1,4 @@
-"""Lattice units ↔ SI (DESIGN §5): dx = 1, dt = 1, ρ_air = 1 in lattice units."""
+"""Lattice units ↔ SI (docs/architecture.md §5): dx = 1, dt = 1, ρ_air = 1 in lattice units."""
 
 from __future__ import annotations
 

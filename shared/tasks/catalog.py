@@ -1,4 +1,4 @@
-"""The design tasks of the paper (Sec. 9; DESIGN §6) and the custom task.
+"""The design tasks of the paper (Sec. 9; docs/architecture.md §6) and the custom task.
 
 A :class:`DesignTask` knows its default simulation length, its distribution p(α) of initial
 conditions and its loss. Every loss is a weighted sum of terms of
@@ -77,7 +77,7 @@ class DesignTask:
 
     @property
     def default_simulation(self) -> SimulationSpec:
-        """DESIGN §5 defaults with this task's flight length."""
+        """docs/architecture.md §5 defaults with this task's flight length."""
         return SimulationSpec.model_validate({"steps": self.steps})
 
     @property

@@ -17,7 +17,7 @@ from shared.store.models import ApiTokenRow
 
 API = "/api/v1"
 PUBLIC = {"/healthz", "/metrics", f"{API}/libraries", f"{API}/healthz"}
-"""Routes that answer without a token (DESIGN §8): nothing private is behind them."""
+"""Routes that answer without a token: nothing private is behind them."""
 
 
 def _routes(client: TestClient) -> list[tuple[str, str]]:

@@ -1,4 +1,4 @@
-"""The rigid body alone: mass model of DESIGN §5 and the 6-DoF integrator."""
+"""The rigid body alone: mass model of docs/architecture.md §5 and the 6-DoF integrator."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The paper's task settings (DESIGN §6), α sampling and its seeding."""
+"""The paper's task settings (docs/architecture.md §6), α sampling and its seeding."""
 
 from __future__ import annotations
 
@@ -30,7 +30,7 @@ def test_release_and_throw_distributions() -> None:
 def test_boomerang_spin_follows_the_lattice_units() -> None:
     task = get_task("boomerang")
     spin = task.default_alpha.angular_momentum.low[1]
-    # 1e3 lattice units = 1e3 · ρ dx⁵ / dt ≈ 4.0e-5 kg·m²/s at the defaults (DESIGN §6).
+    # 1e3 lattice units = 1e3 · ρ dx⁵ / dt ≈ 4.0e-5 kg·m²/s at the defaults (docs/architecture.md §6).
     assert spin == pytest.approx(4.03e-5, rel=1e-3)
     # the public code's launch: (0.1, 0, 0.05) lattice units = (5, 0, 2.5) m/s, upright
     assert task.default_alpha.velocity.low == (5.0, 0.0, 2.5)
