@@ -225,7 +225,15 @@ class AlphaDistribution(Contract):
     angular_momentum: UniformBox = UniformBox()
 
 
-TaskKind = Literal["descent", "spin", "distance", "boomerang", "custom"]
+def _known_task_kind(kind: str) -> str:
+    from shared.tasks.catalog import get_task
+
+    get_task(kind)  # UnknownKey (a ValueError) naming the known kinds
+    return kind
+
+
+TaskKind = Annotated[str, Field(min_length=1, max_length=64), AfterValidator(_known_task_kind)]
+"""A design task's name, checked against the one registry, ``shared.tasks.catalog.TASKS``."""
 
 
 class LossTerm(Contract):
@@ -242,7 +250,17 @@ class LossSpec(Contract):
     terms: list[LossTerm] = Field(default_factory=list, max_length=32)
 
 
-OptimizerKind = Literal["zerograds", "random", "cmaes", "tpe"]
+def _known_optimizer_kind(kind: str) -> str:
+    from shared.optim.registry import optimizer_class
+
+    optimizer_class(kind)  # UnknownKey (a ValueError) naming the known kinds
+    return kind
+
+
+OptimizerKind = Annotated[
+    str, Field(min_length=1, max_length=64), AfterValidator(_known_optimizer_kind)
+]
+"""An optimiser's name, checked against the one registry, ``shared.optim.registry.OPTIMIZERS``."""
 
 
 class OptimizerSpec(Contract):
@@ -324,7 +342,11 @@ class TaskSpec(Contract):
         return self
 
 
-SampleRole = Literal["center", "probe", "study", "oneoff"]
+OptimizerRole = Literal["center", "probe"]
+"""What a sample an optimiser asks for is: its iteration's centre, or a probe around it."""
+
+SampleRole = Literal[OptimizerRole, "study", "oneoff"]
+"""A sample's role: an optimiser's, a study's, or a one-off simulation's."""
 
 DesignSpaceName = Literal["ffd", "propeller"]
 

@@ -31,9 +31,13 @@ from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
-from shared.schemas import INFEASIBLE_METRIC, InitialCondition, ShapeWeights, TaskSpec
-
-SampleRole = Literal["center", "probe"]
+from shared.schemas import (
+    INFEASIBLE_METRIC,
+    InitialCondition,
+    OptimizerRole,
+    ShapeWeights,
+    TaskSpec,
+)
 
 
 @dataclass(frozen=True)
@@ -43,7 +47,7 @@ class Sample:
     key: str
     """Unique within the task, stable across restarts (e.g. ``"it3-p2"``)."""
     iteration: int
-    role: SampleRole
+    role: OptimizerRole
     weights: ShapeWeights
     alpha: InitialCondition
 

@@ -18,10 +18,10 @@ from typing import Any, ClassVar
 import numpy as np
 
 from shared.errors import Conflict, InvalidInput
-from shared.optim.base import Evaluation, Optimizer, Sample, SampleRole
+from shared.optim.base import Evaluation, Optimizer, Sample
 from shared.optim.codec import decode_rng, encode_rng
 from shared.optim.space import WeightSpace
-from shared.schemas import InitialCondition, ShapeWeights, TaskSpec
+from shared.schemas import InitialCondition, OptimizerRole, ShapeWeights, TaskSpec
 from shared.tasks.resolve import alpha_for, check_task_spec
 from shared.tasks.sampling import nominal_alpha, sample_alpha
 
@@ -38,7 +38,7 @@ class Point:
 
     x: np.ndarray
     """(n,) float64, inside the weight space."""
-    role: SampleRole
+    role: OptimizerRole
     meta: dict[str, Any] = field(default_factory=dict)
     """Plain-JSON facts the optimiser needs back at tell time (e.g. the raw probe draw)."""
 

@@ -102,12 +102,16 @@ def test_unknown_task_kind() -> None:
         get_task("glide")
 
 
-def test_catalog_covers_the_schema_kinds() -> None:
-    from typing import get_args
+def test_task_specs_take_the_catalogs_kinds_and_no_other() -> None:
+    from pydantic import ValidationError
 
-    from shared.schemas import TaskKind
+    from shared.schemas import TaskSpec
 
-    assert set(TASKS) == set(get_args(TaskKind))
+    for kind in TASKS:
+        terms = [{"term": "final_z"}] if kind == "custom" else []
+        assert TaskSpec(kind=kind, bases=["a"], loss_terms=terms).kind == kind
+    with pytest.raises(ValidationError, match=r"unknown task kind 'glide'.*descent"):
+        TaskSpec(kind="glide", bases=["a"])
 
 
 def test_empty_or_misshapen_trajectory_is_refused() -> None:
