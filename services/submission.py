@@ -18,6 +18,7 @@ from shared.config import Settings
 from shared.errors import Conflict, InvalidInput
 from shared.queueing import JOB_FUNCTIONS
 from shared.schemas import (
+    LIBRARY_NAME_PATTERN,
     SampleSpec,
     SimulationSpec,
     TaskSpec,
@@ -27,8 +28,8 @@ from shared.schemas import (
 from shared.store import Store, samples, tasks
 from shared.store.models import SampleRow, TaskRow
 
-LIBRARY_NAME = re.compile(r"[A-Za-z0-9_.\-]+")
-"""What a library reference in a request may look like (as TaskSpec.library)."""
+LIBRARY_NAME = re.compile(LIBRARY_NAME_PATTERN)
+"""What a library reference in a request may look like: TaskSpec.library's own pattern."""
 
 
 def validate_task_spec(
@@ -92,7 +93,7 @@ def submit_simulation(
     payload = {**data, "sample_id": f"sim-{uuid.uuid4().hex}", "task_id": None, "role": "oneoff"}
     try:
         library = SampleSpec.model_validate(payload).library
-        if not LIBRARY_NAME.fullmatch(library):
+        if not LIBRARY_NAME.match(library):
             raise InvalidInput(f"library: {library!r} is not a library name")
         spec = SampleSpec.model_validate(
             payload,

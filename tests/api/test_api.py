@@ -164,6 +164,9 @@ def test_one_off_simulation_job(
     assert client.get(f"{API}/simulations/{sim_id}", headers=bob).status_code == 404
     bad = {**body, "simulation": {"grid": 16, "steps": 999999}}
     assert client.post(f"{API}/simulations", json=bad, headers=ana).status_code == 422
+    for name in ("..", "../builtin", ".hidden"):  # the tasks' own library-name rule
+        refused = client.post(f"{API}/simulations", json={**body, "library": name}, headers=ana)
+        assert refused.status_code == 422 and "library" in refused.json()["detail"]
 
 
 def test_system_routes(client: TestClient, ana: dict[str, str]) -> None:
