@@ -14,11 +14,11 @@ RUN apt-get update \
 WORKDIR /app
 # Dependencies first, so that a code change does not reinstall them.
 COPY pyproject.toml README.md ./
-RUN mkdir -p shared services worker api \
- && touch shared/__init__.py services/__init__.py worker/__init__.py api/__init__.py \
+RUN mkdir -p shared services worker api cli \
+ && touch shared/__init__.py services/__init__.py worker/__init__.py api/__init__.py cli/__init__.py \
  && pip install --upgrade pip \
  && pip install -e . \
- && rm -rf shared services worker api
+ && rm -rf shared services worker api cli
 
 COPY alembic.ini ./
 COPY alembic ./alembic
@@ -26,6 +26,7 @@ COPY shared ./shared
 COPY services ./services
 COPY worker ./worker
 COPY api ./api
+COPY cli ./cli
 COPY examples ./examples
 
 RUN useradd --create-home --uid 1000 samara && mkdir -p /data && chown samara /data

@@ -56,7 +56,7 @@ bench-gpu: install
 lint: install
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
-	$(BIN)/mypy shared services worker api
+	$(BIN)/mypy shared services worker api cli
 
 reliability: install
 	$(BIN)/python -m pytest -m "reliability or reliability_smoke" -s tests/reliability

@@ -92,7 +92,7 @@ class ServiceRun:
     def start_workers(self, args: Sequence[str], expected: int) -> None:
         """Start one ``samara worker`` command and wait until ``expected`` workers are idle."""
         samara = Path(sys.executable).with_name("samara")
-        command = [str(samara)] if samara.exists() else [sys.executable, "-m", "services.cli"]
+        command = [str(samara)] if samara.exists() else [sys.executable, "-m", "cli"]
         name = self.settings.queue_prefix
         self.procs.append(
             subprocess.Popen(

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-import services.cli.shape_check  # noqa: F401  (registers the commands)
-from services.cli.apps import app
+import cli.shape_check  # noqa: F401  (registers the commands)
+from cli.apps import app
 from shared.shapes.mesh_io import save_mesh
 from shared.shapes.procedural import disk_seed
 

@@ -6,8 +6,8 @@ import json
 
 from typer.testing import CliRunner
 
-from services.cli import _assemble
-from services.cli.apps import app
+from cli import _assemble
+from cli.apps import app
 
 _assemble()
 

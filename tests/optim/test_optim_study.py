@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from services.cli.study import StudyPlan, base_specs, ffd_specs, propeller_specs, shape_space_specs
+from cli.study import StudyPlan, base_specs, ffd_specs, propeller_specs, shape_space_specs
 from shared.optim.space import WeightSpace
 from shared.schemas import SimulationSpec, WeightMode
 from shared.shapes.library import BUILTIN_DIR
@@ -43,8 +43,8 @@ def test_each_space_gets_n_seeded_samples() -> None:
 def test_study_refuses_bad_input() -> None:
     from typer.testing import CliRunner
 
-    from services.cli import _assemble
-    from services.cli.apps import app
+    from cli import _assemble
+    from cli.apps import app
 
     _assemble()
     for args, message in (

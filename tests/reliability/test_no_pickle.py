@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parents[2]
-SOURCE_DIRS = ("shared", "services", "worker", "api", "alembic")
+SOURCE_DIRS = ("shared", "services", "worker", "api", "cli", "alembic")
 """Every package that ships; tests may build pickles on purpose (the planted-job test)."""
 
 FORBIDDEN_CALLS = {

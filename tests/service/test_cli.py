@@ -8,8 +8,8 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
-from services.cli import _assemble
-from services.cli.apps import app
+from cli import _assemble
+from cli.apps import app
 from shared.store import Store, tokens
 
 _assemble()

@@ -10,8 +10,8 @@ import pytest
 from shapes_support import smooth_momentum
 from typer.testing import CliRunner
 
-from services.cli import _assemble
-from services.cli.apps import app
+from cli import _assemble
+from cli.apps import app
 from shared.shapes.mesh_io import load_mesh, save_mesh
 from shared.shapes.shooting import exp_map
 from shared.shapes.template import disk_template
@@ -174,7 +174,7 @@ def test_keops_shoot_prints_only_its_json(tmp_path: Path) -> None:
     import subprocess
     import sys
 
-    command = [sys.executable, "-c", "from services.cli import main; main()"]
+    command = [sys.executable, "-c", "from cli import main; main()"]
     args = ["shape", "shoot", "--library", "builtin", "--weights", "single_wing=1"]
     args += ["--backend", "keops", "--out", str(tmp_path / "k.ply"), "--json"]
     done = subprocess.run(command + args, capture_output=True, text=True, timeout=900)
@@ -197,7 +197,7 @@ def test_library_build_needs_a_folder_and_spares_the_shipped_library(tmp_path: P
 def test_an_invalid_shape_is_written_and_exits_with_its_own_status(
     tmp_path: Path, seeds_dir: Path
 ) -> None:
-    from services.cli.shape import EXIT_INVALID_SHAPE
+    from cli.shape import EXIT_INVALID_SHAPE
 
     # seed70 on the template's own mesh (no unfolding) meets itself at its wing tip
     args = ["shape", "shoot", "--library", str(seeds_dir / "natural5000"), "--weights"]

@@ -10,9 +10,10 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from services.cli import _assemble
-from services.cli.apps import app
+from cli import _assemble
+from cli.apps import app
 from shared.errors import SimulationDiverged
+from shared.schemas import SimulationSpec
 from shared.shapes.mesh_io import save_mesh
 from shared.sim.testing import flat_disk
 from shared.sim.trajectory import Trajectory
@@ -142,7 +143,9 @@ def test_simulate_reports_the_mass_model_and_refuses_an_unknown_one(tmp_path: Pa
     wing, disk = tmp_path / "wing.ply", tmp_path / "disk.ply"
     save_mesh(procedural_targets()["single_wing"], wing)
     save_mesh(flat_disk(1.0), disk)
-    common = ["--steps", "5", "--grid", "24", "--json", "--out", str(tmp_path / "t.npz")]
+    # 28³: the wing fits under each model (under `paper` it reaches 10.6 cells from its
+    # centre of mass, more than 24³ leaves)
+    common = ["--steps", "5", "--grid", "28", "--json", "--out", str(tmp_path / "t.npz")]
     reports = {}
     for name in ("shell", "paper", "natural"):
         result = runner.invoke(
@@ -221,15 +224,30 @@ def test_bench_lbm_counts_the_steps_a_diverged_flight_really_ran(
     assert payload["ms_per_step"] == pytest.approx(wall / 60 * 1e3)
 
 
+def _reach_cells(
+    library: str, weights: dict[str, float], spec: SimulationSpec, mode: str = "barycentric"
+) -> float:
+    """How far the shot seed reaches from its centre of mass under ``spec``'s mass model."""
+    from shared.schemas import ShapeWeights
+    from shared.shapes.library import load_library
+    from shared.shapes.seed import shoot_seed
+    from shared.sim.rigid import mass_model
+
+    seed = shoot_seed(load_library(library), ShapeWeights(weights=weights, mode=mode))
+    return float(mass_model(seed.mesh, seed.nut, spec).radius / spec.dx)
+
+
 def test_a_seed_that_does_not_fit_is_refused_with_both_sizes(
     tmp_path: Path, taichi_cpu: str
 ) -> None:
-    """The built-in single wing reaches 8.7 cells from its centre of mass; 12³ leaves 3.5."""
+    """The built-in single wing reaches about 9 cells from its centre of mass; 12³ leaves 3.5."""
     out = tmp_path / "t.npz"
     argv = ["--library", "builtin", "--weights", "single_wing=1", "--grid", "12"]
     result = runner.invoke(app, ["simulate", *argv, "--steps", "5", "--out", str(out)])
     assert result.exit_code == 2 and not out.exists()
-    assert "does not fit" in result.stderr and "8.7 cells" in result.stderr
+    reach = _reach_cells("builtin", {"single_wing": 1.0}, SimulationSpec(grid=12))
+    assert reach > 3.5
+    assert "does not fit" in result.stderr and f"{reach:.1f} cells" in result.stderr
     assert "12³" in result.stderr and "leaves 3.5" in result.stderr
     mesh = tmp_path / "disk.ply"
     save_mesh(flat_disk(2.0), mesh)  # 6 cells
@@ -245,5 +263,7 @@ def test_a_valid_blend_too_big_for_41_cubed_is_refused(tmp_path: Path, seeds_dir
     argv = ["--library", natural, "--weights", "seed70=1,seed20=1", "--steps", "5"]
     result = runner.invoke(app, ["simulate", *argv, "--out", str(tmp_path / "t.npz")])
     assert result.exit_code == 2
-    assert "does not fit" in result.stderr and "21.0 cells" in result.stderr
+    reach = _reach_cells(natural, {"seed70": 1.0, "seed20": 1.0}, SimulationSpec(), "arbitrary")
+    assert reach > 17.5
+    assert "does not fit" in result.stderr and f"{reach:.1f} cells" in result.stderr
     assert "41³" in result.stderr

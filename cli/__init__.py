@@ -1,6 +1,6 @@
 """The ``samara`` command line.
 
-Each topic module registers its commands on the sub-apps of :mod:`services.cli.apps`;
+Each topic module registers its commands on the sub-apps of :mod:`cli.apps`;
 importing them here assembles the tree. Settings are built here, at the edge, and passed
 down; nothing below reads the environment.
 """
@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import importlib
 
-from services.cli.apps import app
+from cli.apps import app
 
 _TOPICS = (
     "library",
@@ -28,7 +28,7 @@ _TOPICS = (
 
 def _assemble() -> None:
     for name in _TOPICS:
-        importlib.import_module(f"services.cli.{name}")
+        importlib.import_module(f"cli.{name}")
 
 
 def main() -> None:

@@ -11,8 +11,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import typer
 
-from services.cli.apps import app, bench_app, study_app
-from services.cli.output import command_errors, emit, settings
+from cli.apps import app, bench_app, study_app
+from cli.output import command_errors, emit, settings
 from shared.errors import InvalidInput
 from shared.schemas import WeightMode
 

@@ -6,8 +6,8 @@ from pathlib import Path
 
 import typer
 
-from services.cli.apps import app
-from services.cli.output import command_errors, emit, settings
+from cli.apps import app
+from cli.output import command_errors, emit, settings
 
 NATURAL_DEMO = ("natural5000", {"seed00": 0.5, "seed40": 0.5})
 """The blend shown where the natural library is found (paper Fig. 4's kind of mix)."""

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import typer
 
-from services.cli.apps import bench_app
-from services.cli.output import command_errors, emit, settings
+from cli.apps import bench_app
+from cli.output import command_errors, emit, settings
 
 
 @bench_app.command("shoot")

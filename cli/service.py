@@ -9,8 +9,8 @@ from typing import Any
 
 import typer
 
-from services.cli.apps import app, bench_app, token_app
-from services.cli.output import command_errors, emit, settings
+from cli.apps import app, bench_app, token_app
+from cli.output import command_errors, emit, settings
 from shared.errors import ConfigurationError, InvalidInput, NotFound, Unauthorized
 
 LOCAL_OWNER = "local"

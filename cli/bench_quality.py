@@ -16,8 +16,8 @@ from typing import Any
 import numpy as np
 import typer
 
-from services.cli.apps import bench_app
-from services.cli.output import command_errors, emit, settings
+from cli.apps import bench_app
+from cli.output import command_errors, emit, settings
 from shared.shapes.mesh import TriangleMesh
 
 

@@ -7,8 +7,8 @@ from typing import Any
 
 import typer
 
-from services.cli.apps import library_app
-from services.cli.output import command_errors, emit, settings
+from cli.apps import library_app
+from cli.output import command_errors, emit, settings
 from shared.errors import InvalidInput
 
 
@@ -103,7 +103,7 @@ def build_library(
 ) -> None:
     """Build the built-in library (Log* of the procedural targets) into --out DIR."""
     with command_errors():
-        from services.cli.shape import progress_bar
+        from cli.shape import progress_bar
         from shared.shapes.builtin_build import build_builtin_library
         from shared.shapes.library import BUILTIN_DIR
 

@@ -9,8 +9,8 @@ from typing import Any
 import numpy as np
 import typer
 
-from services.cli.apps import shape_app
-from services.cli.output import command_errors, emit
+from cli.apps import shape_app
+from cli.output import command_errors, emit
 from shared.errors import InvalidInput
 
 

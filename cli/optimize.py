@@ -4,7 +4,7 @@ The optimiser benchmark drives every optimiser of :mod:`shared.optim` on the syn
 objective of :mod:`shared.optim.synthetic` (8 weights, a smooth trend plus an α-dependent
 high-frequency term) at equal budgets of evaluations, several seeds each, and reports the
 expected loss of each run's final weights. The design-space study lives in
-:mod:`services.cli.study`.
+:mod:`cli.study`.
 """
 
 from __future__ import annotations
@@ -17,8 +17,8 @@ from typing import Any
 import numpy as np
 import typer
 
-from services.cli.apps import bench_app
-from services.cli.output import command_errors, emit
+from cli.apps import bench_app
+from cli.output import command_errors, emit
 from shared.errors import InvalidInput
 
 BENCH_BUDGET = 600

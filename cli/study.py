@@ -19,8 +19,8 @@ from typing import Any
 import numpy as np
 import typer
 
-from services.cli.apps import study_app
-from services.cli.output import command_errors, emit, settings
+from cli.apps import study_app
+from cli.output import command_errors, emit, settings
 from shared.config import Settings
 from shared.errors import InvalidInput
 from shared.schemas import SampleSpec, SimulationSpec
