@@ -140,8 +140,8 @@ def worker_command(
         import logging
 
         from shared.threads import available_cores
-        from worker.process import connect_for_serving, run_worker
-        from worker.supervisor import WorkerOptions, run_pool
+        from worker.process import connect_for_serving
+        from worker.supervisor import WorkerOptions, run_pool, serve
 
         logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(message)s")
         cores = available_cores()
@@ -166,14 +166,7 @@ def worker_command(
             name=name,
         )
         if n == 1:
-            run_worker(
-                cfg,
-                queues=options.queues,
-                arch=options.arch,
-                name=name,
-                burst=burst,
-                taichi=taichi,
-            )
+            serve(cfg, options)
             return
         connect_for_serving(cfg, options.queues).close()  # refuse before any child starts
         if options.arch == "cuda" and taichi:

@@ -17,11 +17,8 @@ worker process per core and gives each job one thread, and a machine may run a
 
 from __future__ import annotations
 
-import logging
 import os
 import sys
-
-log = logging.getLogger(__name__)
 
 WAIT_POLICY_VARIABLE = "OMP_WAIT_POLICY"
 """The OpenMP setting read once, when the runtime library is loaded."""
@@ -47,25 +44,10 @@ def prefer_passive_waiting() -> None:
     os.environ.setdefault(WAIT_POLICY_VARIABLE, PASSIVE)
 
 
-def resolve_threads(threads: int | None) -> int:
-    """The thread count a simulation runs on: ``threads``, or every available core.
-
-    More threads than cores is allowed (a warning): they only take turns.
-    """
-    cores = available_cores()
-    if threads is None:
-        return cores
-    if threads < 1:
-        from shared.errors import InvalidInput
-
-        raise InvalidInput(f"threads must be at least 1, not {threads}")
-    if threads > cores:
-        log.warning("%d threads asked for on %d cores: they will take turns", threads, cores)
-    return threads
-
-
-def limit_torch_threads(threads: int) -> None:
-    """Cap torch's intra-op threads where torch is already loaded (Exp*, Log* use it)."""
+def limit_torch_threads(threads: int | None) -> None:
+    """Cap torch's intra-op threads where torch is already loaded (Exp*, Log* use it);
+    ``None``: every available core."""
+    threads = available_cores() if threads is None else threads
     torch = sys.modules.get("torch")
     if torch is not None and torch.get_num_threads() != threads:
         torch.set_num_threads(threads)

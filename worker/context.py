@@ -66,9 +66,9 @@ class WorkerContext:
                 log.warning("built-in library not loaded at start: %s", exc)
 
     def _limit_threads(self) -> None:
-        from shared.threads import limit_torch_threads, resolve_threads
+        from shared.threads import limit_torch_threads
 
-        limit_torch_threads(resolve_threads(self.settings.cpu_threads))
+        limit_torch_threads(self.settings.cpu_threads)
 
     def run_options(self) -> Any:
         """How this worker's jobs fly: ``Settings.cpu_threads`` threads (``RunOptions``)."""

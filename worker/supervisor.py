@@ -59,17 +59,13 @@ class WorkerOptions:
     """Base name; the children are ``name-0``, ``name-1``, … (None: host.pid.random each)."""
 
 
-def _child_main(settings_json: str, options: WorkerOptions, index: int) -> None:
-    """Entry point of one child: its own session, SIGTERM if the supervisor dies, then serve."""
-    os.setsid()
-    with contextlib.suppress(OSError, AttributeError):  # Linux only; elsewhere orphans live on
-        ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
-    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(message)s")
+def serve(settings: Settings, options: WorkerOptions, index: int | None = None) -> int:
+    """Run one worker in this process until it stops (``index``: its place in a pool, which
+    names it ``name-index``); the jobs it did."""
     from worker.process import run_worker
 
-    settings = Settings.model_validate_json(settings_json)
-    name = f"{options.name}-{index}" if options.name else None
-    run_worker(
+    name = options.name if index is None or options.name is None else f"{options.name}-{index}"
+    return run_worker(
         settings,
         queues=options.queues,
         arch=options.arch,
@@ -77,6 +73,15 @@ def _child_main(settings_json: str, options: WorkerOptions, index: int) -> None:
         burst=options.burst,
         taichi=options.taichi,
     )
+
+
+def _child_main(settings_json: str, options: WorkerOptions, index: int) -> None:
+    """Entry point of one child: its own session, SIGTERM if the supervisor dies, then serve."""
+    os.setsid()
+    with contextlib.suppress(OSError, AttributeError):  # Linux only; elsewhere orphans live on
+        ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(message)s")
+    serve(Settings.model_validate_json(settings_json), options, index)
 
 
 @dataclass
