@@ -159,8 +159,11 @@ def _arcs(theta: np.ndarray, gap: float) -> list[tuple[np.ndarray, np.ndarray]]:
     cut = np.flatnonzero(steps > gap)
     if len(cut) == 0:
         return []
-    start = (cut[-1] + 1) % len(t)  # begin after the widest-known gap: no arc wraps
+    # begin after a gap, so that no arc wraps, and lift the angles before it by one turn;
+    # np.unwrap would not do: it takes any gap wider than π (between two narrow wings) for
+    # a wrap, and the arcs it returned then depended on the seed's handedness
+    start = (cut[-1] + 1) % len(t)
     order = np.roll(order, -start)
-    t = np.unwrap(np.roll(t, -start))
+    t = np.concatenate([t[start:], t[:start] + 2 * np.pi])
     splits = np.flatnonzero(np.diff(t) > gap) + 1
     return [(o, a) for o, a in zip(np.split(order, splits), np.split(t, splits), strict=True)]
