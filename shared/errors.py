@@ -74,6 +74,11 @@ class SimulationDiverged(SamaraError):
         msg = f"simulation diverged at step {step}: {reason}"
         super().__init__(f"{msg} ({detail})" if detail else msg)
 
+    def __reduce__(self) -> tuple[type, tuple[str, int, str]]:
+        # rebuilt from the constructor's arguments (pickle would pass the message alone):
+        # the error crosses process boundaries, from a pool's child to its parent
+        return (type(self), (self.reason, self.step, self.detail))
+
 
 class InfeasibleDesign(SamaraError):
     """A design that cannot be flown as asked: too big for the lattice, a self-intersecting shell.
@@ -86,3 +91,6 @@ class InfeasibleDesign(SamaraError):
     def __init__(self, reason: str, message: str) -> None:
         self.reason = reason
         super().__init__(message)
+
+    def __reduce__(self) -> tuple[type, tuple[str, str]]:
+        return (type(self), (self.reason, str(self)))
