@@ -170,9 +170,9 @@ def worker_command(
             return
         connect_for_serving(cfg, options.queues).close()  # refuse before any child starts
         if options.arch == "cuda" and taichi:
-            from shared.sim.simulator import select_kernels
+            from shared.sim.backends import select_backend
 
-            select_kernels("cuda", "auto", None)  # no device: ConfigurationError, exit 2
+            select_backend(cfg.kernels, "cuda")  # no device: ConfigurationError, exit 2
         run_pool(cfg, options, processes=n)
 
 

@@ -17,7 +17,8 @@ from shared.errors import InvalidInput
 from shared.schemas import WeightMode
 
 if TYPE_CHECKING:
-    from shared.sim.fluid import Kernels
+    from shared.schemas import Arch
+    from shared.sim.backends import Kernels
 
 
 VEIN_HELP = "+x or -x: give a wing laid along y a leading-edge vein on that edge"
@@ -25,6 +26,9 @@ VEIN_HELP = "+x or -x: give a wing laid along y a leading-edge vein on that edge
 
 DEFAULT_VEIN_FRACTION = 0.3
 """Vein share of ``--vein`` without ``--vein-fraction``: mid-window of docs/fidelity.md §5."""
+
+KERNELS_HELP = "the simulator backend: auto, native (C, CPU) or taichi (default: the settings')"
+"""Help of ``--kernels`` (``shared.sim.backends``; ``Settings.kernels``, auto by default)."""
 
 MASS_MODEL_HELP = "how the mass is spread: shell, paper or natural (default: the spec's)"
 """Help of ``--mass-model`` (``shared.sim.masses``)."""
@@ -120,7 +124,7 @@ def simulate_command(
     vtk: Path | None = typer.Option(None, "--vtk", help="write flow frames (.vti + .png) here"),
     every: int = typer.Option(500, "--every", help="steps between flow frames"),
     arch: str = typer.Option("cpu", "--arch", help="cpu, cuda or auto"),
-    kernels: str = typer.Option("auto", "--kernels", help="auto, native (C, CPU) or taichi"),
+    kernels: str | None = typer.Option(None, "--kernels", help=KERNELS_HELP),
     as_json: bool = typer.Option(False, "--json", help="print one JSON object"),
 ) -> None:
     """Simulate one flight of a seed and write its trajectory."""
@@ -155,7 +159,7 @@ def simulate_command(
         seed_mesh, nut, source = _seed_shape(library, weights, mode, mesh)
         vein = None if vein_edge is None else _leading_edge(seed_mesh, vein_edge)
         model = mass_model(seed_mesh, nut, spec, vein)
-        chosen = _kernels(kernels)
+        chosen = _kernels(kernels or cfg.kernels)
         options = RunOptions(threads=cfg.cpu_threads, kernels=chosen)
         writer = None
         if vtk is not None:
@@ -242,10 +246,23 @@ def _leading_edge(mesh: Any, edge: str) -> np.ndarray:
     return leading_edge(mesh, side=sides[edge])
 
 
-def _kernels(name: str) -> Kernels:
-    if name not in ("auto", "native", "taichi"):
-        raise InvalidInput(f"--kernels must be auto, native or taichi, got {name!r}")
+def _arch(name: str) -> Arch:
+    from typing import get_args
+
+    from shared.schemas import Arch
+
+    if name not in get_args(Arch):
+        raise InvalidInput(f"--arch must be cpu, cuda or auto, got {name!r}")
     return name  # type: ignore[return-value]
+
+
+def _kernels(name: str) -> Kernels:
+    from shared.sim.backends import check_kernels
+
+    try:
+        return check_kernels(name)
+    except InvalidInput as exc:
+        raise InvalidInput(f"--kernels: {exc}") from None
 
 
 @bench_app.command("lbm")
@@ -256,7 +273,7 @@ def bench_lbm_command(
     repeats: int = typer.Option(3, "--repeats", help="runs; the median is reported"),
     arch: str = typer.Option("cpu", "--arch", help="cpu, cuda or auto"),
     mesh: Path | None = typer.Option(None, "--mesh", help="fly this mesh instead"),
-    kernels: str = typer.Option("auto", "--kernels", help="auto, native (C, CPU) or taichi"),
+    kernels: str | None = typer.Option(None, "--kernels", help=KERNELS_HELP),
     as_json: bool = typer.Option(False, "--json", help="print one JSON object"),
 ) -> None:
     """The full coupled step (lattice + cut cells + rigid body): MLUPS and ms per step."""
@@ -271,15 +288,20 @@ def bench_lbm_command(
         ):
             if value < low:
                 raise InvalidInput(f"{name} must be at least {low}, got {value}")
-        if arch not in ("cpu", "cuda", "auto"):
-            raise InvalidInput(f"--arch must be cpu, cuda or auto, got {arch!r}")
         seed_mesh = None
         if mesh is not None:
             from shared.shapes.mesh_io import load_mesh
 
             seed_mesh = load_mesh(mesh)
         result = bench_lbm(
-            grid, steps, batch, repeats, arch, settings().cpu_threads, seed_mesh, _kernels(kernels)
+            grid,
+            steps,
+            batch,
+            repeats,
+            _arch(arch),
+            settings().cpu_threads,
+            seed_mesh,
+            _kernels(kernels or settings().kernels),
         )
         emit(result, as_json)
 

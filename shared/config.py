@@ -10,8 +10,10 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Literal
 
-from pydantic import Field
+from pydantic import Field, field_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
+
+from shared.schemas import Arch
 
 DEFAULT_DATA_DIR = Path.home() / ".local" / "share" / "samara"
 """Where the embedded SQLite file, caches and run folders live unless configured."""
@@ -49,7 +51,12 @@ class Settings(BaseSettings):
         default_factory=lambda: [DEFAULT_NATURAL_LIBRARY.parent],
         description="folders searched for seed libraries by name, besides the built-in one",
     )
-    arch: Literal["cpu", "cuda", "auto"] = Field("cpu", description="Taichi arch of workers")
+    arch: Arch = Field("cpu", description="where workers fly their simulations")
+    kernels: str = Field(
+        "auto",
+        description="the simulator backend of workers and one-off runs: auto or a name of "
+        "shared.sim.backends.BACKENDS (native, taichi)",
+    )
     cpu_threads: int | None = Field(
         None,
         ge=1,
@@ -88,6 +95,15 @@ class Settings(BaseSettings):
     api_host: str = Field("127.0.0.1", description="address `samara serve` binds")
     api_port: int = Field(8000, description="port `samara serve` binds")
     limits: Limits = Field(default_factory=Limits)
+
+    @field_validator("kernels")
+    @classmethod
+    def _known_kernels(cls, name: str) -> str:
+        if name == "auto":  # the default needs no look-up (nor the simulator's import)
+            return name
+        from shared.sim.backends import check_kernels
+
+        return check_kernels(name)  # InvalidInput (a ValueError) naming the known ones
 
     def resolved_database_url(self) -> str:
         """The database URL, defaulting to the embedded SQLite file."""

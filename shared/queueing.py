@@ -23,7 +23,7 @@ JOB_FUNCTIONS: dict[str, str] = {"simulate": SAMPLE_JOB, "noop": NOOP_JOB}
 """``Settings.job_kind`` -> the job function that evaluates samples."""
 
 QUEUE_KINDS = ("cpu", "gpu")
-"""The queues a worker can listen on: simulations on CPU Taichi or on CUDA."""
+"""The queues a worker can listen on: flights on the CPU (any backend) or on CUDA."""
 
 _JOB_ID_UNSAFE = re.compile(r"[^A-Za-z0-9_\-]")
 

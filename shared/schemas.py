@@ -29,6 +29,11 @@ from pydantic import (
 
 from shared.errors import InvalidInput
 
+Arch = Literal["cpu", "cuda", "auto"]
+"""Where a flight runs: the CPU, a CUDA device, or ``auto`` (a CUDA device where one
+answers, else the CPU). Which kernels run there is a backend's choice
+(:mod:`shared.sim.backends`)."""
+
 ARBITRARY_WEIGHT_SUM_MAX = 2.0
 """The paper's "arbitrary combination": each weight in [0, 1], their sum at most 2."""
 
@@ -153,7 +158,7 @@ class SimulationSpec(Contract):
         description="how the mass is spread over the shape: shell, paper or natural "
         "(shared.sim.masses)",
     )
-    arch: Literal["cpu", "cuda", "auto"] = "cpu"
+    arch: Arch = "cpu"
 
     @field_validator("mass_model")
     @classmethod

@@ -13,11 +13,14 @@ import socket
 import threading
 import uuid
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any, cast
 
 from shared.config import Settings
 from shared.errors import ConfigurationError, SamaraError
 from shared.store import Store, samples, workers
+
+if TYPE_CHECKING:
+    from shared.schemas import Arch
 
 log = logging.getLogger(__name__)
 
@@ -47,13 +50,16 @@ class WorkerContext:
     _beat: threading.Thread | None = field(default=None, repr=False)
 
     def warm_up(self, *, taichi: bool) -> None:
-        """Ready the simulator once for this process (``taichi``: the native CPU kernels
-        built and loaded, or Taichi initialised where they cannot run), make the Exp* cache
-        and load the built-in library, so that the first job pays none of it."""
+        """Ready the simulator once for this process (``taichi``: the backend of
+        ``Settings.kernels`` prepared for the worker's arch, e.g. the native CPU kernels built
+        and loaded, or Taichi initialised), make the Exp* cache and load the built-in
+        library, so that the first job pays none of it."""
         if taichi:
-            from shared.sim.simulator import select_kernels
+            from shared.sim.backends import select_backend
 
-            self.arch, _kernels = select_kernels(self.arch, "auto", self.settings.cpu_threads)
+            arch = cast("Arch", self.arch)  # cpu or cuda: the CLI checks it
+            backend = select_backend(self.settings.kernels, arch, self.settings.cpu_threads)
+            self.arch = backend.arch or self.arch
             self._limit_threads()
         from shared.shapes.library import BUILTIN_NAME, load_library
         from shared.shapes.seed import ShapeCache
@@ -71,11 +77,12 @@ class WorkerContext:
         limit_torch_threads(self.settings.cpu_threads)
 
     def run_options(self) -> Any:
-        """How this worker's jobs fly: ``Settings.cpu_threads`` threads (``RunOptions``)."""
+        """How this worker's jobs fly (``RunOptions``): the backend of ``Settings.kernels`` on
+        ``Settings.cpu_threads`` threads."""
         from shared.sim.simulator import RunOptions
 
         self._limit_threads()  # torch may have been loaded by the job before
-        return RunOptions(threads=self.settings.cpu_threads)
+        return RunOptions(threads=self.settings.cpu_threads, kernels=self.settings.kernels)
 
     @property
     def max_attempts(self) -> int:

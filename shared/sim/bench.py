@@ -8,9 +8,9 @@ import time
 
 import numpy as np
 
-from shared.schemas import InitialCondition, SimulationSpec
+from shared.schemas import Arch, InitialCondition, SimulationSpec
 from shared.shapes.mesh import TriangleMesh
-from shared.sim.fluid import Kernels
+from shared.sim.backends import Kernels
 from shared.sim.lattice import StorageLayout
 
 
@@ -26,7 +26,7 @@ def bench_lbm(
     steps: int = 500,
     batch: int = 1,
     repeats: int = 3,
-    arch: str = "cpu",
+    arch: Arch = "cpu",
     threads: int | None = None,
     mesh: TriangleMesh | None = None,
     kernels: Kernels = "auto",
@@ -41,16 +41,17 @@ def bench_lbm(
     deterministic, so every repeat stops alike.
     """
     from shared.errors import SimulationDiverged
+    from shared.sim.backends import select_backend
     from shared.sim.simulator import (
         DEFAULT_STORAGE,
         FlightItem,
         RunOptions,
-        select_kernels,
         simulate_batch,
     )
 
-    used, chosen = select_kernels(arch, kernels, threads)
-    options = RunOptions(threads=threads, kernels=chosen)
+    backend = select_backend(kernels, arch, threads)
+    used = backend.arch
+    options = RunOptions(threads=threads, kernels=backend)
     if mesh is None:
         mesh, nut, name = bench_mesh()
     else:
@@ -98,7 +99,7 @@ def bench_lbm(
         "bytes_per_cell": StorageLayout(DEFAULT_STORAGE).bytes_per_cell,
         "storage": DEFAULT_STORAGE,
         "arch": used,
-        "kernels": chosen,
+        "kernels": backend.name,
         "threads": n_threads,
         "mesh": name,
         "faces": int(mesh.n_faces),

@@ -12,13 +12,14 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Literal, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
 
 from shared.errors import SimulationDiverged
 from shared.schemas import InitialCondition, SimulationSpec
 from shared.shapes.mesh import TriangleMesh
+from shared.sim.backends import Kernels, SimulatorBackend, select_backend
 from shared.sim.checks import (
     DEFAULT_LIMITS,
     DivergenceLimits,
@@ -27,7 +28,6 @@ from shared.sim.checks import (
     check_lattice,
     check_launch,
 )
-from shared.sim.fluid import Kernels
 from shared.sim.lattice import Storage
 from shared.sim.rigid import Bodies, BodyState, MassModel, advance, euler_matrix, mass_model
 from shared.sim.trajectory import Trajectory
@@ -57,8 +57,9 @@ class RunOptions:
 
     threads: int | None = None
     """CPU threads (Taichi and the native kernels); None: all cores."""
-    kernels: Kernels = "auto"
-    """Lattice and cut-cell kernels: ``native`` C on the CPU, ``taichi``, or ``auto``."""
+    kernels: Kernels | SimulatorBackend = "auto"
+    """The simulator backend (:mod:`shared.sim.backends`): ``auto``, a name (``native`` C on
+    the CPU, ``taichi``), or a backend object with its own options."""
     storage: Storage = DEFAULT_STORAGE
     limits: DivergenceLimits = DEFAULT_LIMITS
     flow_every: int = 0
@@ -117,22 +118,9 @@ def simulate_batch(
     flights = [FlightItem(*it) for it in items]
     if not flights:
         return []
-    _arch, kernels = select_kernels(spec.arch, opts.kernels, opts.threads)
-    run = _BatchRun(flights, spec, opts, kernels)
+    backend = select_backend(opts.kernels, spec.arch, opts.threads)
+    run = _BatchRun(flights, spec, opts, backend)
     return run.run(progress)
-
-
-def select_kernels(
-    arch: str, kernels: Kernels, threads: int | None
-) -> tuple[str, Literal["native", "taichi"]]:
-    """(arch in use, kernels) for a request; Taichi is initialised only if it will run."""
-    from shared.sim.fluid import resolve_kernels
-    from shared.sim.runtime import ensure_taichi
-
-    if arch == "cpu" and resolve_kernels(kernels, "cpu") == "native":
-        return "cpu", "native"  # the native CPU path never needs Taichi
-    used = ensure_taichi(arch, threads)  # type: ignore[arg-type]
-    return used, resolve_kernels(kernels, used)
 
 
 class _BatchRun:
@@ -143,10 +131,10 @@ class _BatchRun:
         flights: list[FlightItem],
         spec: SimulationSpec,
         opts: RunOptions,
-        kernels: Literal["native", "taichi"],
+        backend: SimulatorBackend,
     ) -> None:
-        from shared.sim.cutcells import Surface, make_cut_cells
-        from shared.sim.fluid import PARAMS_WIDTH, make_fluid
+        from shared.sim.cutcells import Surface
+        from shared.sim.fluid import PARAMS_WIDTH
 
         self.spec, self.opts = spec, opts
         self.units = LatticeUnits.from_spec(spec)
@@ -171,12 +159,10 @@ class _BatchRun:
         self.prev_load = np.zeros((self.batch, 6))
         self.alive = np.ones(self.batch, bool)
         self._fill_params()
-        self.kernels = kernels
-        self.fluid = make_fluid(
+        self.backend = backend
+        self.fluid = backend.make_fluid(
             self.n,
             self.batch,
-            kernels=self.kernels,
-            threads=opts.threads,
             tau=self.units.tau(spec.viscosity),
             storage=opts.storage,
             smagorinsky=spec.smagorinsky,
@@ -196,14 +182,7 @@ class _BatchRun:
         surface = Surface(
             np.concatenate(verts), np.concatenate(faces), np.concatenate(vb), np.concatenate(fb)
         )
-        self.cuts = make_cut_cells(
-            self.n,
-            self.batch,
-            surface,
-            np.asarray(areas),
-            kernels=self.kernels,
-            threads=opts.threads,
-        )
+        self.cuts = backend.make_cut_cells(self.n, self.batch, surface, np.asarray(areas))
         self.errors: list[SimulationDiverged | None] = [None] * self.batch
         self.max_mach = np.zeros(self.batch)
         self.cut_links = 0

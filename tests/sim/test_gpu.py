@@ -18,8 +18,8 @@ from shared.sim.testing import single_wing
 
 @pytest.mark.gpu
 def test_cuda_kernels_fly_like_the_native_ones() -> None:
-    from shared.sim import native
-    from shared.sim.runtime import ensure_taichi
+    from shared.sim.backends.native import library as native
+    from shared.sim.backends.taichi.runtime import ensure_taichi
 
     try:
         ensure_taichi("cuda")

@@ -17,7 +17,7 @@ def test_importing_the_simulator_does_not_import_taichi() -> None:
 
 
 def test_a_second_initialisation_must_agree(taichi_cpu: str) -> None:
-    from shared.sim.runtime import ensure_taichi
+    from shared.sim.backends.taichi.runtime import ensure_taichi
 
     assert taichi_cpu == "cpu"
     assert ensure_taichi("cpu") == "cpu"
@@ -27,8 +27,8 @@ def test_a_second_initialisation_must_agree(taichi_cpu: str) -> None:
 
 
 def test_kernel_choice_follows_the_arch() -> None:
-    from shared.sim import native
-    from shared.sim.fluid import resolve_kernels
+    from shared.sim.backends import resolve_kernels
+    from shared.sim.backends.native import library as native
 
     assert resolve_kernels("taichi", "cpu") == "taichi"
     assert resolve_kernels("auto", "cuda") == "taichi"  # the native kernels are CPU code

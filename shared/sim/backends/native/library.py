@@ -1,7 +1,8 @@
 """The CPU simulation kernels in C (``lbm.c``, ``cut.c``), built on first use and cached.
 
-Same physics and the same storage layout as the Taichi kernels of :mod:`shared.sim.kernels`
-(see :mod:`shared.sim.kernels.stream` for the arrays); the C versions exist because Taichi's
+Same physics and the same storage layout as the Taichi kernels of
+:mod:`shared.sim.backends.taichi` (see :mod:`shared.sim.backends.taichi.stream` for the
+arrays); the C versions exist because Taichi's
 CPU backend leaves the vector units idle in the stream–collide loop, and because a Taichi
 launch from Python costs tens of microseconds, several times per step. Arrays are numpy,
 C-contiguous, and passed by pointer; every function here checks dtypes and sizes first.

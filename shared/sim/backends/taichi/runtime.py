@@ -5,11 +5,9 @@ from __future__ import annotations
 import contextlib
 import sys
 import threading
-from typing import Literal
 
 from shared.errors import ConfigurationError
-
-Arch = Literal["cpu", "cuda", "auto"]
+from shared.schemas import Arch
 
 _lock = threading.Lock()
 _initialised: tuple[str, int | None] | None = None

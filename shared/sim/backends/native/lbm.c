@@ -1,5 +1,5 @@
 /* Moment-encoded D3Q27 stream–collide for CPUs: the same physics as the Taichi kernels
- * (shared/sim/kernels/stream.py), written so that gcc vectorises it along z.
+ * (shared/sim/backends/taichi/stream.py), written so that gcc vectorises it along z.
  *
  * Why C: Taichi's CPU backend runs one cell per lane-less loop iteration, so the hot loop
  * never uses the vector units; here the z loop runs 16 cells per AVX-512 instruction.

@@ -1,4 +1,4 @@
-/* Cut links and cut cells for CPUs: the algorithm of shared/sim/kernels/cut.py (see its
+/* Cut links and cut cells for CPUs: the algorithm of shared/sim/backends/taichi/cut.py (see its
  * docstring for the line parametrisation and the seam rule), in float32 like the Taichi
  * kernels, with every output in a deterministic order whatever the thread count: links in
  * the order of (line direction, face, lattice line, side), slots in order of first claim. */

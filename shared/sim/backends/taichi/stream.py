@@ -12,7 +12,7 @@ Array arguments (B simulations of n³ cells, lattice units):
 
 - ``src32``/``dst32``: (4·N,) float32, N = B·n³: ρ, v*x, v*y, v*z, component-major
   (component k of flat cell c = ((b·n + x)·n + y)·n + z at k·N + c; the CPU kernels of
-  :mod:`shared.sim.native` vectorise along z over this layout)
+  :mod:`shared.sim.backends.native` vectorise along z over this layout)
 - ``src16``/``dst16``: (6·N,) float16 (P × P_SCALE) or float32 (P × 1): P_xx, P_yy, P_zz,
   P_xy, P_xz, P_yz, component-major likewise
 - ``params``: (B, 12) float32: frame acceleration a (3), far-field velocity (3),
