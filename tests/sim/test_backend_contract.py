@@ -127,12 +127,12 @@ def test_a_backend_object_brings_its_own_options(counted: type[CountedBackend]) 
 
 
 def test_auto_takes_the_first_backend_that_runs_on_the_arch_in_use(taichi_cpu: str) -> None:
-    from shared.sim.backends import IMPLEMENTATIONS, resolve_kernels, select_backend
+    from shared.sim.backends import resolve_kernels, select_backend
 
     chosen = select_backend("auto", "auto")  # Taichi, already on the CPU, answers for auto
     assert chosen.arch == taichi_cpu == "cpu"
     assert chosen.name == resolve_kernels("auto", "cpu")
-    first_here = [n for n in IMPLEMENTATIONS if BACKENDS[n]().why_not("cpu") is None][0]
+    first_here = next(n for n, cls in BACKENDS.items() if cls().why_not("cpu") is None)
     assert chosen.name == first_here
 
 
