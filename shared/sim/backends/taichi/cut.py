@@ -165,6 +165,8 @@ def find_links(
     link_q: ti.types.ndarray(),
     counters: ti.types.ndarray(),
 ):
+    """Claim the slot of every cell a triangle's lines cut and record each cut link, then
+    mark each recorded link in its slot (mask bit, smallest q): one launch a step."""
     lines = ti.Matrix(_LINES, ti.i32)
     for t in range(faces.shape[0]):
         b = face_batch[t]
@@ -232,19 +234,8 @@ def find_links(
                                     link_q,
                                     counters,
                                 )
-
-
-@ti.kernel
-def write_links(
-    slot: ti.types.ndarray(),
-    slot_mask: ti.types.ndarray(),
-    slot_q: ti.types.ndarray(),
-    link_cell: ti.types.ndarray(),
-    link_dir: ti.types.ndarray(),
-    link_q: ti.types.ndarray(),
-    counters: ti.types.ndarray(),
-    n: ti.i32,
-):
+    # then each cut link into its cell's slot (a second top-level loop: Taichi runs it after
+    # the first has finished, so every slot is claimed by then)
     used = ti.min(counters[1], link_dir.shape[0])
     for k in range(used):
         s = slot[_flat(link_cell[k, 0], link_cell[k, 1], link_cell[k, 2], link_cell[k, 3], n)]

@@ -40,12 +40,6 @@ class TaichiCutCells(CutCells):
         self.link_dir = ti.ndarray(ti.i32, (links,))
         self.link_q = ti.ndarray(ti.f32, (links,))
 
-    def _tables(self) -> tuple[object, ...]:
-        """The slot masks and q, the link records and the counters, in the order that
-        ``find_links`` and ``write_links`` take them (they are replaced on overflow)."""
-        links = (self.link_cell, self.link_dir, self.link_q)
-        return (self.slot_mask, self.slot_q, *links, self.counters)
-
     def _reset_dense(self) -> None:
         from shared.sim.backends.taichi import cut
 
@@ -65,7 +59,12 @@ class TaichiCutCells(CutCells):
                 self.n,
                 self.slot,
                 self.slot_cell,
-                *self._tables(),
+                self.slot_mask,
+                self.slot_q,
+                self.link_cell,
+                self.link_dir,
+                self.link_q,
+                self.counters,
             )
             counts = self.counters.to_numpy()
             if not counts[2] and not counts[3]:
@@ -75,7 +74,6 @@ class TaichiCutCells(CutCells):
             self._reset_dense()
         else:  # pragma: no cover - a mesh that cuts ever more cells is a runaway
             raise SimulationDiverged("runaway", 0, "cut-cell capacity exhausted")
-        cut.write_links(self.slot, *self._tables(), self.n)
         self.n_slots, self.n_links = int(counts[0]), int(counts[1])
 
     def links(self) -> LinkTable:
