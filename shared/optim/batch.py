@@ -21,7 +21,14 @@ from shared.errors import Conflict, InvalidInput
 from shared.optim.base import Evaluation, Optimizer, Sample
 from shared.optim.codec import decode_rng, encode_rng
 from shared.optim.space import WeightSpace
-from shared.schemas import InitialCondition, OptimizerRole, ShapeWeights, TaskSpec
+from shared.schemas import (
+    LEGACY_OPTIMIZER_DEFAULTS,
+    InitialCondition,
+    OptimizerOptions,
+    OptimizerRole,
+    ShapeWeights,
+    TaskSpec,
+)
 from shared.tasks.resolve import alpha_for, check_task_spec
 from shared.tasks.sampling import nominal_alpha, sample_alpha
 
@@ -74,13 +81,20 @@ def spec_fingerprint(spec: TaskSpec, *, with_defaults: bool = False) -> str:
     """A digest of everything in a TaskSpec that steers the optimiser.
 
     Fields at their default value are left out (at any depth), so that a later version that
-    adds a field with a default keeps every stored state restorable. ``with_defaults``: the
-    digest of the whole dump, as states were fingerprinted before; still accepted on restore.
+    adds a field with a default keeps every stored state restorable. The optimiser's own
+    options are digested beside its common fields, as when they were one flat model, so a
+    state stored then stays valid. ``with_defaults``: the digest of the whole dump, as states
+    were fingerprinted before; still accepted on restore.
     """
     data = spec.model_dump(mode="json", exclude_defaults=not with_defaults)
     for name in _UNFINGERPRINTED:
         data.pop(name, None)
-    data.get("optimizer", {}).pop("iterations", None)  # a longer budget keeps the state valid
+    optimizer = data.get("optimizer", {})
+    own = optimizer.pop("options", {})
+    if with_defaults:  # the flat model named every option, whichever the kind read
+        own = {**LEGACY_OPTIMIZER_DEFAULTS, **own}
+    optimizer.update(own)
+    optimizer.pop("iterations", None)  # a longer budget keeps the state valid
     return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:16]
 
 
@@ -96,13 +110,18 @@ class BatchOptimizer(Optimizer):
 
     name: ClassVar[str]
     """The OptimizerSpec kind this class implements."""
-    redraws: ClassVar[bool] = False
-    """Whether diverged samples are replaced by fresh ones within their iteration."""
+    options_model: ClassVar[type[OptimizerOptions]] = OptimizerOptions
+    """The model of this kind's own options (``OptimizerSpec.options``)."""
+    own: OptimizerOptions
+    """This task's own options, of ``options_model``."""
 
     def __init__(self, spec: TaskSpec, _state: dict[str, Any] | None = None) -> None:
         super().__init__(spec)
         check_task_spec(spec)
         self.options = spec.optimizer
+        if not isinstance(spec.optimizer.options, self.options_model):
+            raise InvalidInput(f"the options of a {self.name!r} optimiser are not its own")
+        self.own = spec.optimizer.options
         self.space = WeightSpace(spec.bases, spec.mode)
         self.alpha_distribution = alpha_for(spec)
         self._fixed_alpha = (
@@ -144,8 +163,13 @@ class BatchOptimizer(Optimizer):
         """Inverse of :meth:`_impl_state`."""
 
     def _redraw(self, candidate: Candidate) -> Point | None:
-        """A replacement for a diverged candidate (only called when ``redraws``)."""
+        """A replacement for a diverged candidate (only called within ``max_redraws``)."""
         return None
+
+    @property
+    def max_redraws(self) -> int:
+        """Rounds of replacing diverged samples by fresh ones within their iteration."""
+        return 0
 
     # -- the contract ------------------------------------------------------------------
 
@@ -184,7 +208,7 @@ class BatchOptimizer(Optimizer):
             candidate = self._pending[order[evaluation.sample.key]]
             loss = _finite_loss(evaluation)
             self._told += 1
-            if loss is None and self.redraws and self._redraw_round < self.options.max_redraws:
+            if loss is None and self._redraw_round < self.max_redraws:
                 point = self._redraw(candidate)
                 if point is not None:
                     replacements.append(point)

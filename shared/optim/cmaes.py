@@ -19,11 +19,12 @@ from collections import defaultdict
 from typing import Any, ClassVar
 
 import numpy as np
+from pydantic import Field
 
 from shared.errors import InvalidInput
 from shared.optim.batch import BatchOptimizer, Outcome, Point
 from shared.optim.codec import derived_seed
-from shared.schemas import ShapeWeights, WeightMode
+from shared.schemas import Finite, OptimizerOptions, ShapeWeights, WeightMode
 
 _CMA_STREAM = 2
 """Stream index of pycma's normal numbers, apart from the α generator."""
@@ -37,10 +38,18 @@ _NEVER_STOP = {
 """The budget, not pycma's termination tests, ends a run."""
 
 
+class CMAESOptions(OptimizerOptions):
+    """CMA-ES's own options."""
+
+    sigma: Finite = Field(0.15, gt=0, description="initial step size, in the unit cube")
+
+
 class CMAESOptimizer(BatchOptimizer):
     """CMA-ES over the unit cube, mapped into the weight space."""
 
     name: ClassVar[str] = "cmaes"
+    options_model: ClassVar[type[OptimizerOptions]] = CMAESOptions
+    own: CMAESOptions
 
     def _init_fresh(self) -> None:
         self._history: list[dict[str, Any]] = []
@@ -60,7 +69,7 @@ class CMAESOptimizer(BatchOptimizer):
             **_NEVER_STOP,
         }
         start = self.space.start(self.spec.initial_weights)
-        return cma.CMAEvolutionStrategy(start.tolist(), float(self.options.sigma), options)
+        return cma.CMAEvolutionStrategy(start.tolist(), float(self.own.sigma), options)
 
     def _propose(self) -> list[Point]:
         population = self._es.ask()

@@ -5,12 +5,18 @@ from __future__ import annotations
 from typing import Any, ClassVar
 
 from shared.optim.batch import BatchOptimizer, Outcome, Point
+from shared.schemas import OptimizerOptions
+
+
+class RandomSearchOptions(OptimizerOptions):
+    """Random search reads only the common fields."""
 
 
 class RandomSearch(BatchOptimizer):
     """``probes + 1`` uniform points per iteration (the same batch size as ZeroGrads)."""
 
     name: ClassVar[str] = "random"
+    options_model: ClassVar[type[OptimizerOptions]] = RandomSearchOptions
 
     def _init_fresh(self) -> None:
         pass

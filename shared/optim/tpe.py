@@ -17,12 +17,18 @@ import numpy as np
 
 from shared.optim.batch import BatchOptimizer, Outcome, Point
 from shared.optim.codec import derived_seed
+from shared.schemas import OptimizerOptions
+
+
+class TPEOptions(OptimizerOptions):
+    """TPE reads only the common fields (Optuna's defaults otherwise)."""
 
 
 class TPEOptimizer(BatchOptimizer):
     """Tree-structured Parzen estimator (Optuna defaults), ``probes + 1`` trials an iteration."""
 
     name: ClassVar[str] = "tpe"
+    options_model: ClassVar[type[OptimizerOptions]] = TPEOptions
 
     def _init_fresh(self) -> None:
         self._trials: list[dict[str, Any]] = []

@@ -23,15 +23,16 @@ local objective, at the kernel's mode).
 
 from __future__ import annotations
 
-from typing import Any, ClassVar
+from typing import Any, ClassVar, Literal
 
 import numpy as np
+from pydantic import Field, model_validator
 
 from shared.optim.adam import Adam
 from shared.optim.batch import BatchOptimizer, Candidate, Outcome, Point
 from shared.optim.codec import decode_array, derived_seed, encode_array
 from shared.optim.surrogate import MLP
-from shared.schemas import ShapeWeights
+from shared.schemas import Finite, OptimizerOptions, ShapeWeights
 
 _MLP_INIT_STREAM = 1
 """Stream index of the surrogate's initial parameters, apart from the asking generator."""
@@ -67,17 +68,53 @@ def importance_weights(
     return w * (len(w) / w.sum())
 
 
+class ZeroGradsOptions(OptimizerOptions):
+    """ZeroGrads' own options (the paper's public code's defaults, docs/architecture.md §6)."""
+
+    sigma: Finite = Field(0.15, gt=0, description="initial probe spread")
+    sigma_decay: Finite = Field(0.99, gt=0, le=1, description="σ factor per iteration")
+    sigma_min: Finite = Field(0.0, ge=0, description="floor of the σ schedule")
+    surrogate_hidden: int = Field(64, ge=1, le=4096)
+    surrogate_steps: int = Field(100, ge=1, le=100_000)
+    surrogate_lr: Finite = Field(1e-2, gt=0)
+    weight_steps: int = Field(3, ge=1, le=10_000)
+    weight_lr: Finite = Field(1e-2, gt=0)
+    antithetic: bool = False
+    replay: bool = Field(False, description="re-use earlier samples with importance weights")
+    replay_window: int = Field(4, ge=1, le=1000, description="iterations of samples replayed")
+    replay_weighting: Literal["own", "mixture"] = Field(
+        "own",
+        description="density of a replayed sample: its own iteration's, or the window's mixture",
+    )
+    max_redraws: int = Field(
+        2, ge=0, le=100, description="rounds of redrawing diverged samples per iteration"
+    )
+
+    @model_validator(mode="after")
+    def _sigma_floor(self) -> ZeroGradsOptions:
+        if self.sigma_min > self.sigma:
+            raise ValueError(f"sigma_min = {self.sigma_min} is above sigma = {self.sigma}")
+        return self
+
+
 class ZeroGradsOptimizer(BatchOptimizer):
     """ZeroGrads-expectation; see the module docstring."""
 
     name: ClassVar[str] = "zerograds"
-    redraws: ClassVar[bool] = True
+    options_model: ClassVar[type[OptimizerOptions]] = ZeroGradsOptions
+    own: ZeroGradsOptions
+
+    @property
+    def max_redraws(self) -> int:
+        return self.own.max_redraws
 
     def _init_fresh(self) -> None:
-        o = self.options
+        o = self.own
         self._centre = self.space.start(self.spec.initial_weights)
         self._sigma = float(o.sigma)
-        init_rng = np.random.Generator(np.random.PCG64(derived_seed(o.seed, _MLP_INIT_STREAM)))
+        init_rng = np.random.Generator(
+            np.random.PCG64(derived_seed(self.options.seed, _MLP_INIT_STREAM))
+        )
         self._mlp = MLP.init(self.space.dim, o.surrogate_hidden, init_rng)
         self._mlp_adam = Adam.for_params(self._mlp.params, o.surrogate_lr)
         self._weight_adam = Adam.for_params([self._centre], o.weight_lr)
@@ -98,7 +135,7 @@ class ZeroGradsOptimizer(BatchOptimizer):
         points = [Point(self._centre.copy(), "center", centre_meta)]
         eps = np.zeros(self.space.dim)
         for j in range(self.options.probes):
-            if self.options.antithetic and j % 2 == 1:
+            if self.own.antithetic and j % 2 == 1:
                 eps = -eps
             else:
                 eps = self._rng.standard_normal(self.space.dim)
@@ -113,7 +150,7 @@ class ZeroGradsOptimizer(BatchOptimizer):
     # -- learning ----------------------------------------------------------------------
 
     def _advance(self, outcomes: list[Outcome]) -> None:
-        o = self.options
+        o = self.own
         done = [out for out in outcomes if out.loss is not None]
         centre_losses = [out.loss for out in done if out.candidate.sample.role == "center"]
         if centre_losses:
@@ -136,7 +173,7 @@ class ZeroGradsOptimizer(BatchOptimizer):
         self._sigma = max(self._sigma * o.sigma_decay, o.sigma_min)
 
     def _fit_and_step(self) -> None:
-        o = self.options
+        o = self.own
         f = np.array([rec["f"] for rec in self._history], dtype=np.float64)
         if self._scale is None:
             spread = float(np.std(f))

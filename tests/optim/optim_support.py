@@ -30,6 +30,11 @@ def task_spec(
     )
 
 
+def quick(kind: str, surrogate_steps: int) -> dict[str, Any]:
+    """Options that make a test's optimiser cheap: fewer surrogate steps, for ZeroGrads."""
+    return {"surrogate_steps": surrogate_steps} if kind == "zerograds" else {}
+
+
 def evaluate(
     spec: TaskSpec, batch: list[Sample], diverge: frozenset[str] | set[str] = frozenset()
 ) -> list[Evaluation]:

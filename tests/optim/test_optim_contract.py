@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from optim_support import evaluate, task_spec
+from optim_support import BASES, evaluate, quick, task_spec
 from pydantic import ValidationError
 
 from shared.errors import Conflict, InvalidInput, UnknownKey
@@ -35,7 +35,7 @@ def _asks(opt: Optimizer) -> list[tuple[str, tuple[float, ...], tuple[float, ...
 @pytest.mark.parametrize(("kind", "options"), VARIANTS, ids=[_key(k, o) for k, o in VARIANTS])
 @pytest.mark.parametrize("mode", ["arbitrary", "barycentric"])
 def test_json_round_trip_asks_the_same(kind: str, mode: str, options: dict[str, Any]) -> None:
-    spec = task_spec(kind, mode, iterations=6, surrogate_steps=20, **options)
+    spec = task_spec(kind, mode, iterations=6, **quick(kind, 20), **options)
     opt = make_optimizer(spec)
     for _ in range(2):
         opt.tell(evaluate(spec, opt.ask()))
@@ -62,7 +62,7 @@ def test_json_round_trip_asks_the_same(kind: str, mode: str, options: dict[str, 
 def test_same_seed_same_run_other_seed_other_run(kind: str) -> None:
     runs = []
     for seed in (0, 0, 1):
-        spec = task_spec(kind, iterations=2, surrogate_steps=10, seed=seed)
+        spec = task_spec(kind, iterations=2, seed=seed, **quick(kind, 10))
         opt = make_optimizer(spec)
         opt.tell(evaluate(spec, opt.ask()))
         runs.append(_asks(opt))
@@ -71,7 +71,7 @@ def test_same_seed_same_run_other_seed_other_run(kind: str) -> None:
 
 @pytest.mark.parametrize("kind", sorted(OPTIMIZERS))
 def test_diverged_and_failed_samples_are_accepted(kind: str) -> None:
-    spec = task_spec(kind, iterations=3, surrogate_steps=10)
+    spec = task_spec(kind, iterations=3, **quick(kind, 10))
     opt = make_optimizer(spec)
     while not opt.finished:
         batch = opt.ask()
@@ -189,3 +189,120 @@ def test_custom_task_with_unknown_term_is_refused() -> None:
     spec = TaskSpec(kind="custom", bases=["a", "b"], loss_terms=[{"term": "__import__"}])
     with pytest.raises(UnknownKey, match="__import__"):
         make_optimizer(spec)
+
+
+STORED_FLAT_SPECS = [
+    (
+        {
+            "kind": "zerograds",
+            "seed": 0,
+            "iterations": 3,
+            "probes": 5,
+            "sigma": 0.2,
+            "sigma_decay": 0.99,
+            "surrogate_hidden": 64,
+            "surrogate_steps": 5,
+            "surrogate_lr": 0.01,
+            "weight_steps": 3,
+            "weight_lr": 0.01,
+            "replay": True,
+            "alpha_draws": 1,
+            "antithetic": False,
+            "deterministic": False,
+            "sigma_min": 0.0,
+            "replay_window": 4,
+            "replay_weighting": "own",
+            "max_redraws": 2,
+        },
+        ("291cd4a5bcbe04ee", "f8d5ea2d6ef7952d"),
+    ),
+    (
+        {
+            "kind": "cmaes",
+            "seed": 0,
+            "iterations": 2,
+            "probes": 5,
+            "sigma": 0.3,
+            "sigma_decay": 0.99,
+            "surrogate_hidden": 64,
+            "surrogate_steps": 100,
+            "surrogate_lr": 0.01,
+            "weight_steps": 3,
+            "weight_lr": 0.01,
+            "replay": False,
+            "alpha_draws": 1,
+            "antithetic": False,
+            "deterministic": False,
+            "sigma_min": 0.0,
+            "replay_window": 4,
+            "replay_weighting": "own",
+            "max_redraws": 2,
+        },
+        ("b451d1a866fa8de7", "d4623653c45e80ba"),
+    ),
+    (
+        {
+            "kind": "random",
+            "seed": 0,
+            "iterations": 2,
+            "probes": 2,
+            "sigma": 0.15,
+            "sigma_decay": 0.99,
+            "surrogate_hidden": 64,
+            "surrogate_steps": 100,
+            "surrogate_lr": 0.01,
+            "weight_steps": 3,
+            "weight_lr": 0.01,
+            "replay": False,
+            "alpha_draws": 1,
+            "antithetic": False,
+            "deterministic": False,
+            "sigma_min": 0.0,
+            "replay_window": 4,
+            "replay_weighting": "own",
+            "max_redraws": 2,
+        },
+        ("b8c52a39ced03dad", "3803a5687d21df10"),
+    ),
+]
+"""Optimiser specs as the store kept them while every option was a flat field of
+OptimizerSpec, with the two fingerprints the optimiser states of then carry."""
+
+
+@pytest.mark.parametrize(
+    ("flat", "fingerprints"), STORED_FLAT_SPECS, ids=[f["kind"] for f, _ in STORED_FLAT_SPECS]
+)
+def test_a_state_stored_under_the_flat_optimizer_spec_restores(
+    flat: dict[str, Any], fingerprints: tuple[str, str]
+) -> None:
+    from shared.optim.batch import spec_fingerprint
+    from shared.schemas import TaskSpec
+
+    stored = {"kind": "descent", "bases": BASES, "optimizer": flat}
+    spec = TaskSpec.model_validate(stored)
+    assert isinstance(spec.optimizer.options, OPTIMIZERS[flat["kind"]].options_model)
+    for name, value in spec.optimizer.options.model_dump().items():
+        assert value == flat[name]  # every option of the kind came across
+    assert (spec_fingerprint(spec), spec_fingerprint(spec, with_defaults=True)) == fingerprints
+    opt = make_optimizer(spec)
+    opt.tell(evaluate(spec, opt.ask()))
+    state = json.loads(json.dumps(opt.state_dict()))
+    for fingerprint in fingerprints:
+        restored = restore_optimizer(spec, {**state, "fingerprint": fingerprint})
+        assert _asks(restored) == _asks(opt)
+    # the spec as the store now keeps it reads back to the same spec and fingerprint
+    again = TaskSpec.model_validate(json.loads(spec.model_dump_json()))
+    assert again == spec and spec_fingerprint(again) == fingerprints[0]
+
+
+def test_an_option_the_optimiser_does_not_have_is_refused_by_name() -> None:
+    with pytest.raises(ValidationError, match="optimiser 'cmaes' has no option 'replay'"):
+        task_spec("cmaes", replay=True)
+    with pytest.raises(ValidationError, match="optimiser 'random' has no option 'sigma'"):
+        task_spec("random", sigma=0.3)
+    with pytest.raises(ValidationError, match=r"optimizer\.options\.sigma\n  Extra inputs"):
+        task_spec("random", options={"sigma": 0.3})
+    with pytest.raises(ValidationError, match="both flat and under options"):
+        task_spec("zerograds", sigma=0.2, options={"sigma": 0.3})
+    nested = task_spec("zerograds", options={"replay": True, "sigma": 0.2})
+    assert nested == task_spec("zerograds", replay=True, sigma=0.2)
