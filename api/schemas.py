@@ -11,11 +11,9 @@ from typing import Any, Generic, TypeVar
 from pydantic import BaseModel, ConfigDict, Field
 
 from shared.schemas import (
-    InitialCondition,
     LibraryName,
-    LossSpec,
+    OneOffSimulation,
     ShapeWeights,
-    SimulationSpec,
     TaskSpec,
     TaskStatus,
     TrajectorySummary,
@@ -159,16 +157,8 @@ class TaskHistory(BaseModel):
     iterations: list[IterationPoint]
 
 
-class SimulationCreate(BaseModel):
+class SimulationCreate(OneOffSimulation):
     """``POST /simulations``: one flight of one shape, outside any task."""
-
-    model_config = ConfigDict(extra="forbid")
-
-    library: LibraryName = "builtin"
-    weights: ShapeWeights
-    alpha: InitialCondition = InitialCondition()
-    simulation: SimulationSpec = SimulationSpec()
-    loss: LossSpec = LossSpec(kind="descent")
 
 
 class SimulationPublic(SampleBase):

@@ -42,12 +42,13 @@ def run_command(
         from services.shapes import ShapeService
         from services.submission import submit_task
         from shared.store import Store
+        from shared.tasks.files import load_task_file
 
         cfg = settings()
-        data = load_task_data(task_file)
+        spec = load_task_file(task_file)  # the structure; the library and limits at submission
         store = Store.from_settings(cfg)
         catalog = LibraryCatalog(cfg.library_dirs)
-        row = submit_task(store, cfg, catalog, LOCAL_OWNER, data)
+        row = submit_task(store, cfg, catalog, LOCAL_OWNER, spec)
         with Progress(console=_stderr_console(), transient=as_json) as progress:
             bar = progress.add_task(f"task {row.id[:8]}", total=row.iterations)
 

@@ -18,7 +18,13 @@ from typing import Any
 
 from shared.config import Settings
 from shared.errors import ConfigurationError, UnknownKey
-from shared.queueing import StrictJSONSerializer, job_id_for, queue_kind_for, queue_name
+from shared.queueing import (
+    StrictJSONSerializer,
+    job_id_for,
+    job_payload,
+    queue_kind_for,
+    queue_name,
+)
 from shared.schemas import SampleSpec
 from shared.store import Store
 
@@ -39,6 +45,7 @@ class Job:
     """What to submit: a sample's spec, its job function, and which enqueue this is."""
 
     spec: SampleSpec
+    """The sample's spec, stored on its row; the job itself carries only its id."""
     function: str
     """Dotted path of the job function (``shared.queueing.SAMPLE_JOB`` / ``NOOP_JOB``)."""
     enqueue: int
@@ -114,7 +121,7 @@ class InlineExecutor(Executor):
                 from worker.pool import run_in_pool
 
                 self._futures[job_id] = self._pool.submit(
-                    run_in_pool, job.function, job.spec.model_dump_json()
+                    run_in_pool, job.function, job.spec.sample_id
                 )
             else:
                 self._pending.append(job)
@@ -128,7 +135,7 @@ class InlineExecutor(Executor):
         while self._pending:
             job = self._pending.popleft()
             try:
-                process_sample(self._context, job.spec, evaluator_for(job.function))
+                process_sample(self._context, job.spec.sample_id, evaluator_for(job.function))
             except Exception:  # the sample keeps its error; the sweep retries it
                 log.exception("inline job for %s raised", job.spec.sample_id)
             ran += 1
@@ -203,7 +210,7 @@ class RQExecutor(Executor):
             by_queue.setdefault(kind, []).append(
                 queue.prepare_data(
                     job.function,
-                    args=(job.spec.model_dump(mode="json"),),
+                    args=(job_payload(job.spec.sample_id),),
                     timeout=self.settings.job_timeout_s,
                     result_ttl=self.settings.result_ttl_s,
                     failure_ttl=self.settings.result_ttl_s,

@@ -6,72 +6,43 @@ other with the same message, and nothing is stored or enqueued for it.
 
 from __future__ import annotations
 
-import re
 import uuid
-from typing import Any
-
-from pydantic import ValidationError
 
 from services.catalog import Catalog
 from services.executors import Executor
 from shared.config import Settings
 from shared.errors import Conflict, InvalidInput
 from shared.queueing import JOB_FUNCTIONS
-from shared.schemas import (
-    LIBRARY_NAME_PATTERN,
-    SampleSpec,
-    SimulationSpec,
-    TaskSpec,
-    describe_validation_error,
-    validation_context,
-)
+from shared.schemas import OneOffSimulation, SampleSpec, TaskSpec
 from shared.store import Store, samples, tasks
 from shared.store.models import SampleRow, TaskRow
 
-LIBRARY_NAME = re.compile(LIBRARY_NAME_PATTERN)
-"""What a library reference in a request may look like: TaskSpec.library's own pattern."""
 
-
-def validate_task_spec(
-    data: dict[str, Any] | TaskSpec, settings: Settings, catalog: Catalog
-) -> TaskSpec:
-    """The spec, checked against its library's seed keys, the limits and its task kind."""
-    raw = data.model_dump(mode="json") if isinstance(data, TaskSpec) else data
-    try:
-        # The structure first: the library name is checked before any library is opened.
-        library = TaskSpec.model_validate(raw).library
-        spec = TaskSpec.model_validate(
-            raw,
-            context=validation_context(
-                seed_keys=catalog.seed_keys(library), limits=settings.limits
-            ),
-        )
-    except ValidationError as exc:
-        raise InvalidInput(describe_validation_error(exc)) from None
+def validate_task_spec(spec: TaskSpec, settings: Settings, catalog: Catalog) -> TaskSpec:
+    """Check a spec its entry point validated against its library's seed keys, the limits
+    and its task kind; the spec itself is not validated again."""
     from shared.tasks import check_task_spec, simulation_for
 
+    spec.check_library(catalog.seed_keys(spec.library))
     check_task_spec(spec)
     if spec.optimizer.iterations > settings.limits.max_iterations:
         raise InvalidInput(
             f"optimizer.iterations {spec.optimizer.iterations} exceeds the limit "
             f"{settings.limits.max_iterations}"
         )
-    # A kind's default simulation (used when the spec names none) must fit the limits too.
-    simulation = simulation_for(spec)
+    # the spec's simulation, or its kind's default when it names none
     try:
-        SimulationSpec.model_validate(
-            simulation.model_dump(mode="json"), context=validation_context(limits=settings.limits)
-        )
-    except ValidationError as exc:
-        raise InvalidInput(f"simulation: {describe_validation_error(exc)}") from None
+        simulation_for(spec).check_limits(settings.limits)
+    except InvalidInput as exc:
+        raise InvalidInput(f"simulation: {exc}") from None
     return spec
 
 
 def submit_task(
-    store: Store, settings: Settings, catalog: Catalog, owner: str, data: dict[str, Any] | TaskSpec
+    store: Store, settings: Settings, catalog: Catalog, owner: str, spec: TaskSpec
 ) -> TaskRow:
-    """Validate and store a task (status ``pending``); the coordinator picks it up."""
-    spec = validate_task_spec(data, settings, catalog)
+    """Check and store a task (status ``pending``); the coordinator picks it up."""
+    validate_task_spec(spec, settings, catalog)
     with store.session() as s:
         if tasks.count_unfinished(s, owner) >= settings.limits.max_running_tasks:
             raise Conflict(
@@ -87,22 +58,24 @@ def submit_simulation(
     settings: Settings,
     catalog: Catalog,
     owner: str,
-    data: dict[str, Any],
+    request: OneOffSimulation,
 ) -> SampleRow:
-    """Validate and enqueue a one-off simulation job; its row is the job's record."""
-    payload = {**data, "sample_id": f"sim-{uuid.uuid4().hex}", "task_id": None, "role": "oneoff"}
+    """Check and enqueue a one-off simulation job; its row is the job's record."""
+    request.weights.check_keys(catalog.seed_keys(request.library))
     try:
-        library = SampleSpec.model_validate(payload).library
-        if not LIBRARY_NAME.match(library):
-            raise InvalidInput(f"library: {library!r} is not a library name")
-        spec = SampleSpec.model_validate(
-            payload,
-            context=validation_context(
-                seed_keys=catalog.seed_keys(library), limits=settings.limits
-            ),
-        )
-    except ValidationError as exc:
-        raise InvalidInput(describe_validation_error(exc)) from None
+        request.simulation.check_limits(settings.limits)
+    except InvalidInput as exc:
+        raise InvalidInput(f"simulation: {exc}") from None
+    spec = SampleSpec(
+        sample_id=f"sim-{uuid.uuid4().hex}",
+        task_id=None,
+        role="oneoff",
+        library=request.library,
+        weights=request.weights,
+        alpha=request.alpha,
+        simulation=request.simulation,
+        loss=request.loss,
+    )
     from services.dispatch import enqueue_specs
 
     with store.session() as s:

@@ -11,6 +11,7 @@ import json
 import re
 from typing import Any
 
+from shared.errors import InvalidInput
 from shared.schemas import SampleSpec
 
 SAMPLE_JOB = "worker.jobs.run_sample"
@@ -26,6 +27,20 @@ QUEUE_KINDS = ("cpu", "gpu")
 """The queues a worker can listen on: simulations on CPU Taichi or on CUDA."""
 
 _JOB_ID_UNSAFE = re.compile(r"[^A-Za-z0-9_\-]")
+
+
+def job_payload(sample_id: str) -> dict[str, Any]:
+    """A sample job's JSON payload: the sample's id. Its ``SampleSpec`` is on its row, where
+    the worker reads it after the claim; the queue does not carry it a second time."""
+    return {"sample_id": sample_id}
+
+
+def payload_sample_id(payload: Any) -> str:
+    """The sample id of a job's payload (a full ``SampleSpec``, as once sent, names it too)."""
+    sample_id = payload.get("sample_id") if isinstance(payload, dict) else None
+    if not isinstance(sample_id, str):
+        raise InvalidInput("a job's payload is {'sample_id': <the sample's id>}")
+    return sample_id
 
 
 def queue_name(prefix: str, kind: str) -> str:

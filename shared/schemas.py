@@ -58,6 +58,15 @@ class WeightMode(StrEnum):
     arbitrary = "arbitrary"
 
 
+def _check_seed_keys(names: Any, seed_keys: Any) -> None:
+    """:class:`InvalidInput` (a ValueError) naming ``names`` outside ``seed_keys``."""
+    if seed_keys is None:
+        return
+    unknown = sorted(set(names) - set(seed_keys))
+    if unknown:
+        raise InvalidInput(f"unknown seed keys: {', '.join(unknown)}")
+
+
 class ShapeWeights(Contract):
     """A point of the shape space: weights over named library seeds."""
 
@@ -79,12 +88,12 @@ class ShapeWeights(Contract):
                 raise ValueError(
                     f"arbitrary weights must sum to at most {ARBITRARY_WEIGHT_SUM_MAX}"
                 )
-        keys = (info.context or {}).get("seed_keys") if info else None
-        if keys is not None:
-            unknown = sorted(set(self.weights) - set(keys))
-            if unknown:
-                raise ValueError(f"unknown seed keys: {', '.join(unknown)}")
+        self.check_keys((info.context or {}).get("seed_keys") if info else None)
         return self
+
+    def check_keys(self, seed_keys: Any) -> None:
+        """Refuse weights on seeds the library lacks (None: no library to check against)."""
+        _check_seed_keys(self.weights, seed_keys)
 
     def coefficients(self) -> dict[str, float]:
         """The factors applied to each base's momentum (barycentric ones normalised)."""
@@ -167,17 +176,21 @@ class SimulationSpec(Contract):
 
     @model_validator(mode="after")
     def _check_limits(self, info: ValidationInfo) -> SimulationSpec:
-        limits = (info.context or {}).get("limits") if info else None
-        if limits is not None:
-            if self.grid > limits.max_grid:
-                raise ValueError(f"grid {self.grid} exceeds the limit {limits.max_grid}")
-            if self.steps > limits.max_steps:
-                raise ValueError(f"steps {self.steps} exceed the limit {limits.max_steps}")
-            if self.cost > limits.max_cost:
-                raise ValueError(
-                    f"cost grid³×steps = {self.cost:.3g} exceeds the limit {limits.max_cost:.3g}"
-                )
+        self.check_limits((info.context or {}).get("limits") if info else None)
         return self
+
+    def check_limits(self, limits: Any) -> None:
+        """Refuse a grid, steps or cost past the configured limits (None: no limits)."""
+        if limits is None:
+            return
+        if self.grid > limits.max_grid:
+            raise InvalidInput(f"grid {self.grid} exceeds the limit {limits.max_grid}")
+        if self.steps > limits.max_steps:
+            raise InvalidInput(f"steps {self.steps} exceed the limit {limits.max_steps}")
+        if self.cost > limits.max_cost:
+            raise InvalidInput(
+                f"cost grid³×steps = {self.cost:.3g} exceeds the limit {limits.max_cost:.3g}"
+            )
 
     @property
     def cost(self) -> float:
@@ -401,11 +414,7 @@ class TaskSpec(Contract):
 
     @model_validator(mode="after")
     def _consistent(self, info: ValidationInfo) -> TaskSpec:
-        keys = (info.context or {}).get("seed_keys") if info else None
-        if keys is not None:
-            unknown = sorted(set(self.bases) - set(keys))
-            if unknown:
-                raise ValueError(f"unknown seed keys: {', '.join(unknown)}")
+        _check_seed_keys(self.bases, (info.context or {}).get("seed_keys") if info else None)
         if self.initial_weights is not None:
             extra = sorted(set(self.initial_weights) - set(self.bases))
             if extra:
@@ -419,6 +428,14 @@ class TaskSpec(Contract):
             # shape-space seeds are shot from momenta and name no vein vertices
             raise ValueError("simulation.vein_fraction must be 0: shape-space seeds have no vein")
         return self
+
+    def check_library(self, seed_keys: Any) -> None:
+        """Refuse bases the library lacks, as validation with ``seed_keys`` in its context
+        does, for a spec already validated without it."""
+        try:
+            _check_seed_keys(self.bases, seed_keys)
+        except InvalidInput as exc:
+            raise InvalidInput(f"bases: {exc}") from None
 
 
 OptimizerRole = Literal["center", "probe"]
@@ -456,6 +473,16 @@ class SampleSpec(Contract):
     simulation: SimulationSpec
     loss: LossSpec
     design: DesignPoint | None = Field(None, description="a baseline design space's shape")
+
+
+class OneOffSimulation(Contract):
+    """One flight of one shape, outside any task: what a one-off simulation asks for."""
+
+    library: LibraryName = "builtin"
+    weights: ShapeWeights
+    alpha: InitialCondition = InitialCondition()
+    simulation: SimulationSpec = Field(default_factory=SimulationSpec)
+    loss: LossSpec = Field(default_factory=lambda: LossSpec(kind="descent"))
 
 
 TaskStatus = Literal["pending", "running", "paused", "done", "failed", "cancelled"]

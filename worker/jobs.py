@@ -1,9 +1,11 @@
 """The job functions RQ runs by dotted path, and the one code path they share.
 
-``run_sample`` and ``run_noop`` take the JSON payload (a ``SampleSpec``) and return a small
-JSON summary; the result itself goes into the sample's row, written once:
+``run_sample`` and ``run_noop`` take the JSON payload, ``{"sample_id": ...}``, and return a
+small JSON summary; the result itself goes into the sample's row, written once:
 
-1. claim the sample (a duplicate or stale job finds it final or leased and stops there);
+1. claim the sample (a duplicate or stale job finds it final or leased and stops there) and
+   read its ``SampleSpec`` from the row, where the coordinator stored it: the queue carries
+   the id alone, so the spec travels and is validated once;
 2. evaluate it while the heartbeat renews the lease;
 3. write the result with a conditional update (a final row is never overwritten).
 
@@ -18,11 +20,12 @@ import time
 from collections.abc import Callable
 from typing import Any, TypeVar
 
+from pydantic import ValidationError
 from sqlalchemy.exc import OperationalError
 
 from shared.errors import UnknownKey
-from shared.queueing import NOOP_JOB, SAMPLE_JOB
-from shared.schemas import SampleResult, SampleSpec
+from shared.queueing import NOOP_JOB, SAMPLE_JOB, payload_sample_id
+from shared.schemas import SampleResult, SampleSpec, describe_validation_error
 from shared.store import samples
 from worker.context import WorkerContext, current
 from worker.noop import noop_result
@@ -88,19 +91,26 @@ def evaluator_for(job: str) -> Evaluator:
         raise UnknownKey(f"unknown job function {job!r}; known: {sorted(EVALUATORS)}") from None
 
 
-def process_sample(ctx: WorkerContext, spec: SampleSpec, evaluate: Evaluator) -> dict[str, Any]:
+def process_sample(ctx: WorkerContext, sample_id: str, evaluate: Evaluator) -> dict[str, Any]:
     """Claim, evaluate and record one sample; the JSON summary RQ keeps as the job's result."""
     with ctx.store.session() as s:
         outcome = samples.claim(
             s,
-            spec.sample_id,
+            sample_id,
             ctx.name,
             lease_s=ctx.settings.lease_s,
             max_attempts=ctx.max_attempts,
         )
+        stored = samples.require(s, sample_id).spec if outcome == samples.Claim.claimed else None
     if outcome != samples.Claim.claimed:
-        log.info("sample %s not run: %s", spec.sample_id, outcome.value)
-        return {"sample_id": spec.sample_id, "outcome": outcome.value}
+        log.info("sample %s not run: %s", sample_id, outcome.value)
+        return {"sample_id": sample_id, "outcome": outcome.value}
+    try:
+        spec = SampleSpec.model_validate(stored)
+    except ValidationError as exc:  # no retry reads it better: the sample fails
+        with ctx.store.session() as s:
+            samples.fail(s, sample_id, f"unreadable sample spec: {describe_validation_error(exc)}")
+        return {"sample_id": sample_id, "outcome": "unreadable"}
     ctx.begin(spec.sample_id)
     start = time.perf_counter()
     try:
@@ -127,13 +137,12 @@ def process_sample(ctx: WorkerContext, spec: SampleSpec, evaluate: Evaluator) ->
     }
 
 
-def _run(payload: dict[str, Any], job: str) -> dict[str, Any]:
-    spec = SampleSpec.model_validate(payload)
-    return process_sample(current(), spec, evaluator_for(job))
+def _run(payload: Any, job: str) -> dict[str, Any]:
+    return process_sample(current(), payload_sample_id(payload), evaluator_for(job))
 
 
 def run_sample(payload: dict[str, Any]) -> dict[str, Any]:
-    """RQ job: evaluate one sample by simulation (payload: a ``SampleSpec`` as JSON)."""
+    """RQ job: evaluate one sample by simulation (payload: ``shared.queueing.job_payload``)."""
     return _run(payload, SAMPLE_JOB)
 
 

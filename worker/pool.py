@@ -1,6 +1,7 @@
 """Entry points of the inline executor's local process pool (one warm context per process).
 
-Only JSON text crosses the process boundary: the settings and each ``SampleSpec``.
+Only JSON text crosses the process boundary: the settings, and each job's sample id (the
+process reads the sample's spec from its row, as an RQ worker does).
 """
 
 from __future__ import annotations
@@ -8,7 +9,6 @@ from __future__ import annotations
 from typing import Any
 
 from shared.config import Settings
-from shared.schemas import SampleSpec
 from shared.store import Store
 from worker.context import WorkerContext, current, install
 from worker.jobs import evaluator_for, process_sample
@@ -24,7 +24,6 @@ def init_pool_process(settings_json: str, database_url: str) -> None:
     ctx.start_heartbeat()
 
 
-def run_in_pool(function: str, spec_json: str) -> dict[str, Any]:
+def run_in_pool(function: str, sample_id: str) -> dict[str, Any]:
     """Run one job of the pool."""
-    spec = SampleSpec.model_validate_json(spec_json)
-    return process_sample(current(), spec, evaluator_for(function))
+    return process_sample(current(), sample_id, evaluator_for(function))

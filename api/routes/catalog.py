@@ -43,7 +43,7 @@ def create_simulation(
         services.settings,
         services.catalog,
         owner,
-        body.model_dump(mode="json"),
+        body,
     )
     return SimulationPublic.from_row(row)
 

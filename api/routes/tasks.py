@@ -18,9 +18,7 @@ router = APIRouter(prefix="/tasks", tags=["tasks"])
 @router.post("", status_code=status.HTTP_201_CREATED, response_model=TaskCreated)
 def create_task(body: TaskCreate, services: ServicesDep, owner: OwnerDep) -> TaskCreated:
     """Submit a design task; the coordinator starts it."""
-    row = submit_task(
-        services.store, services.settings, services.catalog, owner, body.model_dump(mode="json")
-    )
+    row = submit_task(services.store, services.settings, services.catalog, owner, body)
     return TaskCreated(task_id=row.id, status=row.status)
 
 

@@ -23,4 +23,4 @@ def _raise(spec: SampleSpec, ctx: WorkerContext) -> SampleResult:
 
 def run_poisoned(payload: dict[str, Any]) -> dict[str, Any]:
     """RQ job: claim the sample, then raise in its evaluation, every time."""
-    return process_sample(current(), SampleSpec.model_validate(payload), _raise)
+    return process_sample(current(), payload["sample_id"], _raise)

@@ -31,9 +31,9 @@ def test_a_duplicate_job_writes_nothing(tmp_path: Path) -> None:
     store = Store.from_settings(settings)
     spec = one_stored_sample(store)
     ctx = WorkerContext(settings=settings, store=store, name="w1")
-    first = process_sample(ctx, spec, noop_sample)
+    first = process_sample(ctx, spec.sample_id, noop_sample)
     second = process_sample(
-        WorkerContext(settings=settings, store=store, name="w2"), spec, noop_sample
+        WorkerContext(settings=settings, store=store, name="w2"), spec.sample_id, noop_sample
     )
     assert first["outcome"] == "written" and second["outcome"] == "final"
     with store.reader() as s:
@@ -51,12 +51,41 @@ def test_an_evaluation_that_raises_gives_its_lease_back(tmp_path: Path) -> None:
         raise RuntimeError("poisoned")
 
     with pytest.raises(RuntimeError):
-        process_sample(WorkerContext(settings=settings, store=store, name="w1"), spec, boom)  # type: ignore[arg-type]
+        process_sample(
+            WorkerContext(settings=settings, store=store, name="w1"), spec.sample_id, boom
+        )  # type: ignore[arg-type]
     with store.reader() as s:
         row = samples.get_sample(s, spec.sample_id)
     assert (
         row.status == "running" and row.lease_expires_at == 0.0 and "poisoned" in (row.error or "")
     )
+
+
+def test_a_job_carries_the_sample_id_and_the_worker_reads_the_spec_from_the_row(
+    tmp_path: Path,
+) -> None:
+    from shared.errors import InvalidInput
+    from shared.queueing import job_payload, payload_sample_id
+    from shared.store.models import SampleRow
+
+    settings = Settings(data_dir=tmp_path, database_url=f"sqlite:///{tmp_path / 'w.db'}")
+    store = Store.from_settings(settings)
+    spec = one_stored_sample(store)
+    assert job_payload(spec.sample_id) == {"sample_id": spec.sample_id}
+    # a job enqueued with the whole spec, as jobs once were, names its sample too
+    assert payload_sample_id(spec.model_dump(mode="json")) == spec.sample_id
+    for bad in (["x"], {"sample_id": 3}, None):
+        with pytest.raises(InvalidInput, match="sample_id"):
+            payload_sample_id(bad)
+    with store.session() as s:
+        row = s.get(SampleRow, spec.sample_id)
+        assert row is not None
+        row.spec = {**row.spec, "weights": {"weights": {"a": "heavy"}}}
+    ctx = WorkerContext(settings=settings, store=store, name="w1")
+    assert process_sample(ctx, spec.sample_id, noop_sample)["outcome"] == "unreadable"
+    with store.reader() as s:
+        row = samples.get_sample(s, spec.sample_id)
+    assert row.status == "failed" and (row.error or "").startswith("unreadable sample spec:")
 
 
 def test_payloads_are_json_only() -> None:
