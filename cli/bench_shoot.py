@@ -1,4 +1,4 @@
-"""``samara bench shoot``: median Exp* seconds on the natural templates (or the built-in)."""
+"""``samara bench shoot``: parses, runs :mod:`services.bench.shoot`, prints."""
 
 from __future__ import annotations
 
@@ -16,23 +16,9 @@ def bench_shoot(
 ) -> None:
     """Exp* of natural5000 and natural19768 seed70 (the built-in library without them)."""
     with command_errors():
-        from shared.errors import LibraryError
-        from shared.shapes.benchmark import ShootCase, shoot_benchmark
-        from shared.shapes.library import load_library
+        from services.bench.shoot import shoot_cases_benchmark
 
-        dirs = settings().library_dirs
-        cases = []
-        for name, runs in (("natural5000", repeats), ("natural19768", max(1, repeats // 2 + 1))):
-            try:
-                lib = load_library(name, dirs)
-            except LibraryError:
-                continue
-            seed = "seed70" if "seed70" in lib.momenta else lib.keys[0]
-            cases.append(ShootCase(lib, seed, runs))
-        if not cases:
-            lib = load_library("builtin")
-            cases.append(ShootCase(lib, lib.keys[0], repeats))
-        report = shoot_benchmark(cases, backend)
+        report = shoot_cases_benchmark(settings().library_dirs, repeats, backend)
         human = "\n".join(
             f"{c['library']:<14} {c['vertices']:>6} vertices: median {c['median_seconds']:.3f} s "
             f"({c['repeats']} runs), float64 deviation {c['max_abs_deviation_float64']:.2e}"

@@ -103,7 +103,7 @@ def build_library(
 ) -> None:
     """Build the built-in library (Log* of the procedural targets) into --out DIR."""
     with command_errors():
-        from cli.shape import progress_bar
+        from cli.output import objective_progress, progress
         from shared.shapes.builtin_build import build_builtin_library
         from shared.shapes.library import BUILTIN_DIR
 
@@ -113,9 +113,9 @@ def build_library(
         def on_target(name: str, index: int, count: int) -> Any:
             while bars:
                 bars.pop().__exit__(None, None, None)
-            bar = progress_bar(f"[{index + 1}/{count}] {name}")
+            bar = progress(f"[{index + 1}/{count}] {name}")
             bars.append(bar)
-            return bar.__enter__()
+            return objective_progress(bar.__enter__())
 
         try:
             results = build_builtin_library(folder, on_target=on_target)

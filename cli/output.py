@@ -10,7 +10,7 @@ from __future__ import annotations
 import json
 import math
 import sys
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from typing import Any
 
@@ -23,6 +23,41 @@ from shared.schemas import describe_validation_error
 
 EXIT_USAGE = 2
 """Exit status of a command refused for bad input or a known failure."""
+
+ProgressUpdate = Callable[..., None]
+"""``update(done, total=None, note="")``: move a :func:`progress` bar."""
+
+
+@contextmanager
+def progress(label: str, *, transient: bool = True) -> Iterator[ProgressUpdate]:
+    """The one progress bar of the CLI, on stderr: label, note, bar, done/total, time."""
+    from rich.console import Console
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+    with Progress(
+        TextColumn("{task.description} {task.fields[note]}"),
+        BarColumn(),
+        TextColumn("{task.completed}/{task.total}"),
+        TimeElapsedColumn(),
+        console=Console(stderr=True),
+        transient=transient,
+    ) as prog:
+        task = prog.add_task(label, total=None, note="")
+
+        def update(done: int, total: int | None = None, note: str = "") -> None:
+            prog.update(task, completed=done, total=total, note=note)
+
+        yield update
+
+
+def objective_progress(update: ProgressUpdate) -> Callable[[int, int, float], None]:
+    """A ``progress(i, total, objective)`` callback of a fit, drawn on a :func:`progress` bar."""
+    return lambda i, total, objective: update(i, total, f"{objective:.4g}")
+
+
+def note(message: str) -> None:
+    """One line of progress on stderr (stdout keeps the result)."""
+    typer.echo(message, err=True)
 
 
 def _jsonable(value: Any) -> Any:

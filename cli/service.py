@@ -10,7 +10,7 @@ from typing import Any
 import typer
 
 from cli.apps import app, bench_app, token_app
-from cli.output import command_errors, emit, settings
+from cli.output import command_errors, emit, progress, settings
 from shared.errors import ConfigurationError, InvalidInput, NotFound, Unauthorized
 
 LOCAL_OWNER = "local"
@@ -33,8 +33,6 @@ def run_command(
 ) -> None:
     """Run a design task here (SQLite + inline executor) and write its results into OUT."""
     with command_errors():
-        from rich.progress import Progress
-
         from services.catalog import LibraryCatalog
         from services.coordinator import Coordinator
         from services.executors import InlineExecutor
@@ -49,15 +47,11 @@ def run_command(
         store = Store.from_settings(cfg)
         catalog = LibraryCatalog(cfg.library_dirs)
         row = submit_task(store, cfg, catalog, LOCAL_OWNER, spec)
-        with Progress(console=_stderr_console(), transient=as_json) as progress:
-            bar = progress.add_task(f"task {row.id[:8]}", total=row.iterations)
+        with progress(f"task {row.id[:8]}", transient=as_json) as update:
+            update(0, row.iterations)
 
             def on_iteration(task_row: Any) -> None:
-                progress.update(
-                    bar,
-                    completed=task_row.iteration,
-                    description=f"task {row.id[:8]} best {_loss_text(task_row.best_loss)}",
-                )
+                update(task_row.iteration, row.iterations, f"best {_loss_text(task_row.best_loss)}")
 
             coordinator = Coordinator(
                 store, InlineExecutor(cfg, store), cfg, on_iteration=on_iteration
@@ -71,12 +65,6 @@ def run_command(
 
 def _loss_text(loss: float | None) -> str:
     return "–" if loss is None else f"{loss:.4g}"
-
-
-def _stderr_console() -> Any:
-    from rich.console import Console
-
-    return Console(stderr=True)
 
 
 def _human_summary(summary: dict[str, Any], out: Path) -> str:
@@ -302,7 +290,7 @@ def bench_queue_command(
 ) -> None:
     """Coordinator + queue overhead of a design task with no-op jobs (needs Redis)."""
     with command_errors():
-        from services.bench_service import bench_queue
+        from services.bench.service import bench_queue
         from shared.optim.registry import optimizer_class
 
         optimizer_class(optimizer)  # an unknown name: exit 2 before anything starts
@@ -331,7 +319,7 @@ def bench_pool_command(
     """Real flights through `samara worker --processes N` against one worker (needs Redis
     and the natural library)."""
     with command_errors():
-        from services.bench_service import bench_pool
+        from services.bench.service import bench_pool
 
         report = bench_pool(
             settings(),

@@ -10,7 +10,7 @@ import numpy as np
 import typer
 
 from cli.apps import shape_app
-from cli.output import command_errors, emit, settings
+from cli.output import command_errors, emit, objective_progress, progress, settings
 from shared.errors import InvalidInput
 from shared.schemas import WeightMode
 
@@ -146,12 +146,12 @@ def fit(
         if not np.isfinite(data_weight) or data_weight <= 0:
             raise InvalidInput(f"--data-weight must be a positive number, got {data_weight}")
         base, goal = load_mesh(template), load_mesh(target)
-        with progress_bar("Log*") as report:
+        with progress("Log*") as update:
             result = fit_momentum(
                 base,
                 goal,
                 FitSettings(data_weight=data_weight, backend=backend),
-                progress=report,
+                progress=objective_progress(update),
             )
         np.save(out, result.momentum)
         if shape_out is not None:
@@ -167,31 +167,3 @@ def fit(
             "vertices": base.n_vertices,
         }
         emit(payload, as_json)
-
-
-def progress_bar(label: str) -> Any:
-    """A context giving a ``progress(i, total, objective)`` callback drawn on stderr."""
-    from contextlib import contextmanager
-
-    from rich.console import Console
-    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
-
-    @contextmanager
-    def bar() -> Any:
-        console = Console(stderr=True)
-        with Progress(
-            TextColumn(f"{label} " + "{task.fields[objective]}"),
-            BarColumn(),
-            TextColumn("{task.completed}/{task.total}"),
-            TimeElapsedColumn(),
-            console=console,
-            transient=True,
-        ) as prog:
-            task = prog.add_task(label, total=None, objective="")
-
-            def report(i: int, total: int, objective: float) -> None:
-                prog.update(task, completed=i, total=total, objective=f"{objective:.4g}")
-
-            yield report
-
-    return bar()

@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -12,7 +10,7 @@ import numpy as np
 import typer
 
 from cli.apps import app, bench_app, study_app
-from cli.output import command_errors, emit, settings
+from cli.output import command_errors, emit, progress, settings
 from shared.errors import InvalidInput
 from shared.schemas import WeightMode
 
@@ -46,28 +44,6 @@ def parse_vector(text: str | None, option: str) -> tuple[float, float, float]:
     if len(values) != 3 or not all(math.isfinite(v) for v in values):
         raise InvalidInput(f"{option} must be three finite numbers like 0,0,1; got {text!r}")
     return values[0], values[1], values[2]
-
-
-@contextmanager
-def step_progress(label: str) -> Iterator[Callable[[int, int], None]]:
-    """A ``progress(done, total)`` callback drawing a bar on stderr."""
-    from rich.console import Console
-    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
-
-    with Progress(
-        TextColumn(label),
-        BarColumn(),
-        TextColumn("{task.completed}/{task.total}"),
-        TimeElapsedColumn(),
-        console=Console(stderr=True),
-        transient=True,
-    ) as prog:
-        task = prog.add_task(label, total=None)
-
-        def report(done: int, total: int) -> None:
-            prog.update(task, completed=done, total=total)
-
-        yield report
 
 
 def _seed_shape(
@@ -165,7 +141,7 @@ def simulate_command(
             options = RunOptions(
                 threads=cfg.cpu_threads, kernels=chosen, flow_every=every * refine, on_flow=writer
             )
-        with step_progress("simulate") as report:
+        with progress("simulate") as report:
             traj = simulate(
                 seed_mesh, nut, initial, spec, progress=report, options=options, vein=vein
             )

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from cli.study import StudyPlan, base_specs, ffd_specs, propeller_specs, shape_space_specs
+from services.study import StudyPlan, base_specs, ffd_specs, propeller_specs, shape_space_specs
 from shared.optim.space import WeightSpace
 from shared.schemas import SimulationSpec, WeightMode
 from shared.shapes.library import BUILTIN_DIR
