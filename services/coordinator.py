@@ -26,7 +26,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
-from services.dispatch import enqueue_specs, sample_spec
+from services.dispatch import enqueue_specs, sample_spec, submit_samples
 from services.executors import Executor
 from shared.config import Settings
 from shared.errors import SamaraError
@@ -240,21 +240,13 @@ class Coordinator:
         return driven
 
     def _submit_batch(self, row: TaskRow, spec: TaskSpec, batch: list[Sample]) -> None:
-        if not batch:
-            return
-        specs = [sample_spec(row.id, spec, sample) for sample in batch]
         news = [
-            samples.NewSample(spec=x, owner=row.owner, key=sample.key)
-            for x, sample in zip(specs, batch, strict=True)
+            samples.NewSample(
+                spec=sample_spec(row.id, spec, sample), owner=row.owner, key=sample.key
+            )
+            for sample in batch
         ]
-        with self.store.session() as s:
-            samples.add_samples(s, news)
-            fresh = {
-                r.id
-                for r in samples.task_samples(s, row.id, batch[0].iteration)
-                if r.enqueues == 0 and r.status == "queued"
-            }
-        self.enqueue([x for x in specs if x.sample_id in fresh], enqueue=1)
+        submit_samples(self.store, self.executor, self.job_function, news)
 
     def enqueue(self, specs: list[SampleSpec], *, enqueue: int | dict[str, int]) -> int:
         """Submit jobs for ``specs`` and record them on their rows; how many were submitted."""

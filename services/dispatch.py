@@ -1,6 +1,7 @@
-"""From optimiser samples to jobs: sample rows' ids and payloads, and enqueueing them.
+"""From samples to jobs: sample rows' ids and specs, storing them and enqueueing them.
 
-Shared by the coordinator (task samples) and by one-off simulations submitted to the API.
+The one path of a sample into the store and onto a queue, for the coordinator (task
+samples), one-off simulations submitted to the API, and the design-space study.
 """
 
 from __future__ import annotations
@@ -31,6 +32,21 @@ def sample_spec(task_id: str, spec: TaskSpec, sample: Sample) -> SampleSpec:
         simulation=simulation_for(spec),
         loss=loss_spec_for(spec),
     )
+
+
+def submit_samples(
+    store: Store, executor: Executor, job_function: str, news: list[samples.NewSample]
+) -> int:
+    """Store the samples' rows (idempotent by sample id) and give each row that has had no
+    job yet its first one; how many jobs were submitted. A restarted coordinator that finds
+    the rows of its batch stored already enqueues only those that never got a job."""
+    if not news:
+        return 0
+    with store.session() as s:
+        samples.add_samples(s, news)
+        fresh = samples.never_enqueued(s, [n.spec.sample_id for n in news])
+    specs = [n.spec for n in news if n.spec.sample_id in fresh]
+    return enqueue_specs(store, executor, job_function, specs, enqueue=1)
 
 
 def enqueue_specs(

@@ -44,7 +44,8 @@ class StudyPlan:
 
 
 class JobRunner:
-    """Runs sample specs as jobs: embedded store, inline executor, the worker's job function."""
+    """Runs sample specs as jobs: embedded store, inline executor, the worker's job function,
+    by the coordinator's own path (:func:`services.dispatch.submit_samples`)."""
 
     def __init__(self, config: Settings) -> None:
         from services.executors import InlineExecutor
@@ -57,14 +58,12 @@ class JobRunner:
 
     def run(self, specs: list[SampleSpec]) -> dict[str, dict[str, Any]]:
         """Status, loss and error of each spec's row once its job ran, by sample id."""
-        from services.dispatch import enqueue_specs
+        from services.dispatch import submit_samples
         from shared.queueing import SAMPLE_JOB
         from shared.store import samples
 
-        with self.store.session() as s:
-            news = [samples.NewSample(spec=x, owner="study", key=x.sample_id) for x in specs]
-            samples.add_samples(s, news)
-        enqueue_specs(self.store, self.executor, SAMPLE_JOB, specs, enqueue=1)
+        news = [samples.NewSample(spec=x, owner="study", key=x.sample_id) for x in specs]
+        submit_samples(self.store, self.executor, SAMPLE_JOB, news)
         while self.executor.pump():
             pass
         with self.store.reader() as s:

@@ -76,10 +76,9 @@ def submit_simulation(
         simulation=request.simulation,
         loss=request.loss,
     )
-    from services.dispatch import enqueue_specs
+    from services.dispatch import submit_samples
 
-    with store.session() as s:
-        samples.add_samples(s, [samples.NewSample(spec=spec, owner=owner, key="oneoff")])
-    enqueue_specs(store, executor, JOB_FUNCTIONS[settings.job_kind], [spec], enqueue=1)
+    news = [samples.NewSample(spec=spec, owner=owner, key="oneoff")]
+    submit_samples(store, executor, JOB_FUNCTIONS[settings.job_kind], news)
     with store.reader() as s:
         return samples.get_sample(s, spec.sample_id)

@@ -79,6 +79,14 @@ def add_samples(session: Session, samples: list[NewSample], now: float | None = 
     return added
 
 
+def never_enqueued(session: Session, sample_ids: list[str]) -> set[str]:
+    """Those of ``sample_ids`` whose rows are queued and have had no job yet."""
+    query = select(SampleRow.id).where(
+        SampleRow.id.in_(sample_ids), SampleRow.enqueues == 0, SampleRow.status == "queued"
+    )
+    return set(session.scalars(query).all())
+
+
 def get_sample(session: Session, sample_id: str, owner: str | None = None) -> SampleRow:
     """The sample ``sample_id``; NotFound if absent or another owner's."""
     row = session.get(SampleRow, sample_id)

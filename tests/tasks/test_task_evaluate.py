@@ -7,6 +7,7 @@ import json
 import numpy as np
 import pytest
 
+from services.dispatch import sample_spec
 from shared.errors import SimulationDiverged
 from shared.optim import Evaluation, make_optimizer, restore_optimizer
 from shared.schemas import (
@@ -19,7 +20,7 @@ from shared.schemas import (
     TaskSpec,
 )
 from shared.shapes.library import BUILTIN_DIR, load_library
-from shared.tasks import loss_spec_for, simulation_for
+from shared.tasks import simulation_for
 from shared.tasks.evaluate import evaluate_sample
 
 TINY = {"grid": 16, "steps": 60, "record_every": 20, "dx": 0.01, "cells_per_unit": 1.0}
@@ -85,16 +86,7 @@ def test_tiny_design_run_end_to_end() -> None:
         batch = opt.ask()
         told = []
         for sample in batch:
-            payload = SampleSpec(
-                sample_id=sample.key,
-                iteration=sample.iteration,
-                role=sample.role,
-                library=spec.library,
-                weights=sample.weights,
-                alpha=sample.alpha,
-                simulation=simulation_for(spec),
-                loss=loss_spec_for(spec),
-            )
+            payload = sample_spec("tiny", spec, sample)  # as the coordinator makes it
             result = evaluate_sample(payload, libraries=libraries)
             results.append(result)
             told.append(Evaluation(sample, result.status, result.loss))  # type: ignore[arg-type]
