@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from cli_support import cli_json
 from typer.testing import CliRunner
 
 import cli.shape_check  # noqa: F401  (registers the commands)
@@ -54,23 +55,7 @@ def test_check_bad_file_exits_2_without_traceback(
 
 def test_outline_writes_the_svg(tmp_path: Path, disk_file: Path) -> None:
     out = tmp_path / "cut.svg"
-    result = CliRunner().invoke(
-        app,
-        [
-            "shape",
-            "outline",
-            str(disk_file),
-            "--out",
-            str(out),
-            "--nut",
-            "0,0,0",
-            "--scale",
-            "0.01",
-            "--json",
-        ],
-    )
-    assert result.exit_code == 0, result.stderr
-    payload = json.loads(result.stdout)
+    payload = cli_json("shape outline --nut 0,0,0 --scale 0.01", str(disk_file), "--out", str(out))
     assert out.read_text().startswith("<?xml")
     assert payload["metres_per_unit"] == 0.01
     # a nearly flat shape keeps its x axis in the plane: 10 mm per unit of its x extent

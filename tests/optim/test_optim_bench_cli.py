@@ -2,8 +2,7 @@
 
 from __future__ import annotations
 
-import json
-
+from cli_support import cli_json
 from typer.testing import CliRunner
 
 from cli import _assemble
@@ -13,22 +12,9 @@ _assemble()
 
 
 def test_bench_prints_one_json_object() -> None:
-    result = CliRunner().invoke(
-        app,
-        [
-            "bench",
-            "optimizer",
-            "--budget",
-            "24",
-            "--seeds",
-            "2",
-            "--optimizers",
-            "zerograds,zerograds_replay,random",
-            "--json",
-        ],
+    report = cli_json(
+        "bench optimizer --budget 24 --seeds 2 --optimizers zerograds,zerograds_replay,random"
     )
-    assert result.exit_code == 0, result.output
-    report = json.loads(result.stdout)
     assert report["budget"] == 24 and report["seeds"] == 2
     for name in ("zerograds", "zerograds_replay", "random"):
         entry = report["optimizers"][name]

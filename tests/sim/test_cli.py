@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+from cli_support import cli_json
 from typer.testing import CliRunner
 
 from cli import _assemble
@@ -169,24 +170,7 @@ def test_simulate_reports_the_mass_model_and_refuses_an_unknown_one(tmp_path: Pa
 
 
 def test_bench_lbm_prints_one_json_object(taichi_cpu: str) -> None:
-    result = runner.invoke(
-        app,
-        [
-            "bench",
-            "lbm",
-            "--grid",
-            "28",
-            "--steps",
-            "5",
-            "--repeats",
-            "1",
-            "--batch",
-            "2",
-            "--json",
-        ],
-    )
-    assert result.exit_code == 0, result.output
-    payload = json.loads(result.stdout)
+    payload = cli_json("bench lbm --grid 28 --steps 5 --repeats 1 --batch 2")
     for key in ("mlups", "ms_per_step", "grid", "batch", "bytes_per_cell"):
         assert key in payload
     assert payload["grid"] == 28 and payload["batch"] == 2 and payload["bytes_per_cell"] <= 64
