@@ -52,8 +52,13 @@ def create_app(
     """Build the app; the pieces not given are made from ``settings``."""
     settings = settings or Settings()
     store = store or Store.from_settings(settings)
-    resolved = resolve_executor(executor or settings.executor, settings, store)
     catalog = catalog or LibraryCatalog(settings.library_dirs)
+    resolved = resolve_executor(
+        executor or settings.executor,
+        settings,
+        store,
+        libraries=catalog.loaded if isinstance(catalog, LibraryCatalog) else None,
+    )
     services = Services(
         settings=settings,
         store=store,

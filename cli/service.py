@@ -54,7 +54,10 @@ def run_command(
                 update(task_row.iteration, row.iterations, f"best {_loss_text(task_row.best_loss)}")
 
             coordinator = Coordinator(
-                store, InlineExecutor(cfg, store), cfg, on_iteration=on_iteration
+                store,
+                InlineExecutor(cfg, store, libraries=catalog.loaded),
+                cfg,
+                on_iteration=on_iteration,
             )
             final = coordinator.run_task(row.id)
             summary = write_run_folder(store, ShapeService(catalog), final.id, out)

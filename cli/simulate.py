@@ -147,7 +147,15 @@ def simulate_command(
             )
         traj.save_npz(out)
         if png is not None:
-            plot_trajectory(traj, png)
+            from services.plots import trajectory_png
+
+            trajectory_png(
+                png,
+                traj.t,
+                traj.position,
+                velocity=traj.velocity,
+                angular_velocity=traj.angular_velocity,
+            )
         payload = {
             **source,
             "out": str(out),
@@ -184,28 +192,6 @@ def describe_mass_model(model: Any, spec: Any) -> dict[str, Any]:
         "inertia": model.inertia.tolist(),
         "vein_vertices": len(model.vein),
     }
-
-
-def plot_trajectory(traj: Any, path: Path) -> None:
-    """Height, descent speed and spin over time, and the ground track."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(1, 3, figsize=(11, 3.3))
-    axes[0].plot(traj.t, traj.position[:, 2])
-    axes[0].set(xlabel="t (s)", ylabel="z (m)")
-    axes[1].plot(traj.t, -traj.velocity[:, 2], label="descent speed (m/s)")
-    axes[1].plot(traj.t, traj.angular_velocity[:, 2], label="ω_z (rad/s)")
-    axes[1].set(xlabel="t (s)")
-    axes[1].legend(fontsize=7)
-    axes[2].plot(traj.position[:, 0], traj.position[:, 1])
-    axes[2].set(xlabel="x (m)", ylabel="y (m)")
-    axes[2].set_aspect("equal", adjustable="datalim")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
 
 
 def _leading_edge(mesh: Any, edge: str) -> np.ndarray:

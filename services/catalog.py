@@ -32,6 +32,12 @@ class LibraryCatalog:
         self._loaded: dict[str, Any] = {}
         self._lock = threading.Lock()
 
+    @property
+    def loaded(self) -> dict[str, Any]:
+        """The libraries loaded so far, by reference: the one cache of a process, which an
+        inline executor's jobs fill and read too (``InlineExecutor(libraries=...)``)."""
+        return self._loaded
+
     def library(self, ref: str) -> Any:
         with self._lock:
             if ref not in self._loaded:

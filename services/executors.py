@@ -90,14 +90,28 @@ class InlineExecutor(Executor):
 
     name = "inline"
 
-    def __init__(self, settings: Settings, store: Store, *, processes: int = 0) -> None:
+    def __init__(
+        self,
+        settings: Settings,
+        store: Store,
+        *,
+        processes: int = 0,
+        libraries: dict[str, Any] | None = None,
+    ) -> None:
         from worker.context import WorkerContext
 
         self.settings = settings
         self.processes = processes
         self._pending: deque[Job] = deque()
         self._futures: dict[str, Future[Any]] = {}
-        self._context = WorkerContext(settings=settings, store=store, queues=["inline"])
+        # ``libraries``: the process's loaded libraries (a LibraryCatalog's), so that its
+        # in-process jobs load none a second time
+        self._context = WorkerContext(
+            settings=settings,
+            store=store,
+            queues=["inline"],
+            libraries={} if libraries is None else libraries,
+        )
         # Taichi starts on the first simulation here, not before: an embedded run of no-op
         # jobs (tests, benchmarks) never needs it.
         self._context.warm_up(taichi=False)
@@ -266,13 +280,19 @@ class RQExecutor(Executor):
 
 
 def resolve_executor(
-    executor: str | Executor, settings: Settings, store: Store, *, processes: int = 0
+    executor: str | Executor,
+    settings: Settings,
+    store: Store,
+    *,
+    processes: int = 0,
+    libraries: dict[str, Any] | None = None,
 ) -> Executor:
-    """An executor by name (``rq``, ``inline``) or the object itself."""
+    """An executor by name (``rq``, ``inline``) or the object itself; ``libraries`` as for
+    :class:`InlineExecutor`."""
     if isinstance(executor, Executor):
         return executor
     if executor == "inline":
-        return InlineExecutor(settings, store, processes=processes)
+        return InlineExecutor(settings, store, processes=processes, libraries=libraries)
     if executor == "rq":
         return RQExecutor(settings)
     raise UnknownKey(f"unknown executor {executor!r}; known: inline, rq")

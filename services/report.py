@@ -9,6 +9,7 @@ from collections import Counter
 from pathlib import Path
 from typing import Any
 
+from services.plots import trajectory_png
 from services.shapes import ShapeService
 from shared.errors import SamaraError
 from shared.schemas import ShapeWeights, TaskSpec
@@ -60,33 +61,6 @@ def _loss_curve_png(rows: list[Any], path: Path) -> None:
     plt.close(fig)
 
 
-def _trajectory_png(trajectory: dict[str, Any], path: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    t = trajectory.get("t") or []
-    pos = trajectory.get("position") or []
-    fig, (side, top) = plt.subplots(1, 2, figsize=(8, 4), dpi=100)
-    if pos:
-        xs, ys, zs = zip(*pos, strict=True)
-        side.plot(t, zs)
-        top.plot(xs, ys)
-        top.plot(xs[:1], ys[:1], "o", color="C3")
-        # Drift is tiny next to the fall: equal axes keep it honest instead of magnified.
-        top.set_aspect("equal", adjustable="datalim")
-    side.set_xlabel("t (s)")
-    side.set_ylabel("z (m)")
-    side.set_title("height of the centre of mass")
-    top.set_xlabel("x (m)")
-    top.set_ylabel("y (m)")
-    top.set_title("top view (start: dot)")
-    fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
-
-
 def write_run_folder(store: Store, shapes: ShapeService, task_id: str, out: Path) -> dict[str, Any]:
     """Write the run's artefacts into ``out``; the summary (also written as summary.json).
 
@@ -112,7 +86,16 @@ def write_run_folder(store: Store, shapes: ShapeService, task_id: str, out: Path
     attempt("loss_curve", out / "loss_curve.png", lambda p: _loss_curve_png(rows, p))
     if best is not None and best.trajectory:
         traj = best.trajectory
-        attempt("trajectory", out / "trajectory.png", lambda p: _trajectory_png(traj, p))
+        attempt(
+            "trajectory",
+            out / "trajectory.png",
+            lambda p: trajectory_png(
+                p,
+                traj.get("t") or [],
+                traj.get("position") or [],
+                angular_velocity=traj.get("angular_velocity"),
+            ),
+        )
     if row.best_weights is not None:
         from shared.tasks import simulation_for
 
