@@ -23,6 +23,14 @@ from shared.store.models import SampleRow, TaskRow, WorkerRow
 T = TypeVar("T")
 
 
+def _columns(
+    row: Any, model: type[BaseModel], derived: frozenset[str] | set[str] = frozenset()
+) -> dict[str, Any]:
+    """The fields of ``model`` read off a store row's columns of the same names (those in
+    ``derived`` are the answer's own, computed by its ``from_row``)."""
+    return {name: getattr(row, name) for name in model.model_fields if name not in derived}
+
+
 class Page(BaseModel, Generic[T]):
     """One page of a list, with the total across pages."""
 
@@ -65,23 +73,9 @@ class TaskPublic(TaskBase):
     @classmethod
     def from_row(cls, row: TaskRow, counts: dict[str, int] | None = None) -> TaskPublic:
         return cls(
-            id=row.id,
-            name=row.name,
-            kind=row.kind,
-            status=row.status,
-            iteration=row.iteration,
-            iterations=row.iterations,
+            **_columns(row, cls, derived={"progress", "samples"}),
             progress=min(1.0, row.iteration / max(row.iterations, 1)),
-            best_loss=row.best_loss,
-            best_weights=row.best_weights,
-            best_sample_id=row.best_sample_id,
-            failures=row.failures,
-            error=row.error,
             samples=counts or {},
-            created_at=row.created_at,
-            started_at=row.started_at,
-            finished_at=row.finished_at,
-            spec=row.spec,
         )
 
 
@@ -122,22 +116,8 @@ class SamplePublic(SampleBase):
     @classmethod
     def from_row(cls, row: SampleRow) -> SamplePublic:
         return cls(
-            id=row.id,
-            task_id=row.task_id,
-            key=row.key,
-            iteration=row.iteration,
-            role=row.role,
-            status=row.status,
-            attempts=row.attempts,
-            worker=row.worker,
-            loss=row.loss,
-            metrics=row.metrics,
-            timings=row.timings,
-            error=row.error,
+            **_columns(row, cls, derived={"weights"}),
             weights=dict(row.spec.get("weights", {}).get("weights", {})),
-            created_at=row.created_at,
-            started_at=row.started_at,
-            finished_at=row.finished_at,
         )
 
 
@@ -171,16 +151,7 @@ class SimulationPublic(SampleBase):
 
     @classmethod
     def from_row(cls, row: SampleRow) -> SimulationPublic:
-        return cls(
-            id=row.id,
-            iteration=row.iteration,
-            role=row.role,
-            status=row.status,
-            loss=row.loss,
-            metrics=row.metrics,
-            error=row.error,
-            worker=row.worker,
-        )
+        return cls(**_columns(row, cls))
 
 
 class TrajectoryPublic(BaseModel):
