@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -12,7 +10,7 @@ import numpy as np
 import typer
 
 from cli.apps import app, bench_app, study_app
-from cli.output import command_errors, emit, settings
+from cli.output import command_errors, emit, progress, settings
 from shared.errors import InvalidInput
 from shared.schemas import WeightMode
 
@@ -50,28 +48,6 @@ def parse_vector(text: str | None, option: str) -> tuple[float, float, float]:
     if len(values) != 3 or not all(math.isfinite(v) for v in values):
         raise InvalidInput(f"{option} must be three finite numbers like 0,0,1; got {text!r}")
     return values[0], values[1], values[2]
-
-
-@contextmanager
-def step_progress(label: str) -> Iterator[Callable[[int, int], None]]:
-    """A ``progress(done, total)`` callback drawing a bar on stderr."""
-    from rich.console import Console
-    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
-
-    with Progress(
-        TextColumn(label),
-        BarColumn(),
-        TextColumn("{task.completed}/{task.total}"),
-        TimeElapsedColumn(),
-        console=Console(stderr=True),
-        transient=True,
-    ) as prog:
-        task = prog.add_task(label, total=None)
-
-        def report(done: int, total: int) -> None:
-            prog.update(task, completed=done, total=total)
-
-        yield report
 
 
 def _seed_shape(
@@ -169,13 +145,21 @@ def simulate_command(
             options = RunOptions(
                 threads=cfg.cpu_threads, kernels=chosen, flow_every=every * refine, on_flow=writer
             )
-        with step_progress("simulate") as report:
+        with progress("simulate") as report:
             traj = simulate(
                 seed_mesh, nut, initial, spec, progress=report, options=options, vein=vein
             )
         traj.save_npz(out)
         if png is not None:
-            plot_trajectory(traj, png)
+            from services.plots import trajectory_png
+
+            trajectory_png(
+                png,
+                traj.t,
+                traj.position,
+                velocity=traj.velocity,
+                angular_velocity=traj.angular_velocity,
+            )
         payload = {
             **source,
             "out": str(out),
@@ -212,28 +196,6 @@ def describe_mass_model(model: Any, spec: Any) -> dict[str, Any]:
         "inertia": model.inertia.tolist(),
         "vein_vertices": len(model.vein),
     }
-
-
-def plot_trajectory(traj: Any, path: Path) -> None:
-    """Height, descent speed and spin over time, and the ground track."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(1, 3, figsize=(11, 3.3))
-    axes[0].plot(traj.t, traj.position[:, 2])
-    axes[0].set(xlabel="t (s)", ylabel="z (m)")
-    axes[1].plot(traj.t, -traj.velocity[:, 2], label="descent speed (m/s)")
-    axes[1].plot(traj.t, traj.angular_velocity[:, 2], label="ω_z (rad/s)")
-    axes[1].set(xlabel="t (s)")
-    axes[1].legend(fontsize=7)
-    axes[2].plot(traj.position[:, 0], traj.position[:, 1])
-    axes[2].set(xlabel="x (m)", ylabel="y (m)")
-    axes[2].set_aspect("equal", adjustable="datalim")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
 
 
 def _leading_edge(mesh: Any, edge: str) -> np.ndarray:

@@ -18,7 +18,13 @@ from typing import Any
 
 from shared.config import Settings
 from shared.errors import ConfigurationError, UnknownKey
-from shared.queueing import StrictJSONSerializer, job_id_for, queue_kind_for, queue_name
+from shared.queueing import (
+    StrictJSONSerializer,
+    job_id_for,
+    job_payload,
+    queue_kind_for,
+    queue_name,
+)
 from shared.schemas import SampleSpec
 from shared.store import Store
 
@@ -39,6 +45,7 @@ class Job:
     """What to submit: a sample's spec, its job function, and which enqueue this is."""
 
     spec: SampleSpec
+    """The sample's spec, stored on its row; the job itself carries only its id."""
     function: str
     """Dotted path of the job function (``shared.queueing.SAMPLE_JOB`` / ``NOOP_JOB``)."""
     enqueue: int
@@ -83,14 +90,28 @@ class InlineExecutor(Executor):
 
     name = "inline"
 
-    def __init__(self, settings: Settings, store: Store, *, processes: int = 0) -> None:
+    def __init__(
+        self,
+        settings: Settings,
+        store: Store,
+        *,
+        processes: int = 0,
+        libraries: dict[str, Any] | None = None,
+    ) -> None:
         from worker.context import WorkerContext
 
         self.settings = settings
         self.processes = processes
         self._pending: deque[Job] = deque()
         self._futures: dict[str, Future[Any]] = {}
-        self._context = WorkerContext(settings=settings, store=store, queues=["inline"])
+        # ``libraries``: the process's loaded libraries (a LibraryCatalog's), so that its
+        # in-process jobs load none a second time
+        self._context = WorkerContext(
+            settings=settings,
+            store=store,
+            queues=["inline"],
+            libraries={} if libraries is None else libraries,
+        )
         # Taichi starts on the first simulation here, not before: an embedded run of no-op
         # jobs (tests, benchmarks) never needs it.
         self._context.warm_up(taichi=False)
@@ -114,7 +135,7 @@ class InlineExecutor(Executor):
                 from worker.pool import run_in_pool
 
                 self._futures[job_id] = self._pool.submit(
-                    run_in_pool, job.function, job.spec.model_dump_json()
+                    run_in_pool, job.function, job.spec.sample_id
                 )
             else:
                 self._pending.append(job)
@@ -128,7 +149,7 @@ class InlineExecutor(Executor):
         while self._pending:
             job = self._pending.popleft()
             try:
-                process_sample(self._context, job.spec, evaluator_for(job.function))
+                process_sample(self._context, job.spec.sample_id, evaluator_for(job.function))
             except Exception:  # the sample keeps its error; the sweep retries it
                 log.exception("inline job for %s raised", job.spec.sample_id)
             ran += 1
@@ -203,7 +224,7 @@ class RQExecutor(Executor):
             by_queue.setdefault(kind, []).append(
                 queue.prepare_data(
                     job.function,
-                    args=(job.spec.model_dump(mode="json"),),
+                    args=(job_payload(job.spec.sample_id),),
                     timeout=self.settings.job_timeout_s,
                     result_ttl=self.settings.result_ttl_s,
                     failure_ttl=self.settings.result_ttl_s,
@@ -259,13 +280,19 @@ class RQExecutor(Executor):
 
 
 def resolve_executor(
-    executor: str | Executor, settings: Settings, store: Store, *, processes: int = 0
+    executor: str | Executor,
+    settings: Settings,
+    store: Store,
+    *,
+    processes: int = 0,
+    libraries: dict[str, Any] | None = None,
 ) -> Executor:
-    """An executor by name (``rq``, ``inline``) or the object itself."""
+    """An executor by name (``rq``, ``inline``) or the object itself; ``libraries`` as for
+    :class:`InlineExecutor`."""
     if isinstance(executor, Executor):
         return executor
     if executor == "inline":
-        return InlineExecutor(settings, store, processes=processes)
+        return InlineExecutor(settings, store, processes=processes, libraries=libraries)
     if executor == "rq":
         return RQExecutor(settings)
     raise UnknownKey(f"unknown executor {executor!r}; known: inline, rq")
