@@ -111,10 +111,10 @@ AUTOROTATION_DESCENT = 1.8
 @pytest.mark.xfail(
     strict=True,
     reason="measured (docs/fidelity.md §6): at the default configuration (shell masses, "
-    "41³, C = 0) seed70 glides nut-first (1.46 m/s, tail |ω_z| 0.7 rad/s); no configuration "
-    "tried makes 5 of the 7 single wings autorotate: the natural mass model brings seed90 to "
-    "the criterion (17.6 rad/s, 1.72 m/s) and seed70 to a steady 13.7 rad/s at 2.42 m/s, "
-    "the other five glide or wobble",
+    "41³, C = 0) seed70 glides (1.33 m/s, tail |ω_z| 0.9 rad/s, changing sense); no "
+    "configuration tried makes 5 of the 7 single wings autorotate: the natural masses on a "
+    "1.5x finer lattice make 2 (seed70 15.2 rad/s at 1.53 m/s, seed90 24.4 at 1.79), four "
+    "species glide under every variant tried",
 )
 def test_a_natural_single_wing_autorotates_at_the_default_configuration(seeds_dir: Path) -> None:
     """seed70 (Securidaca inappendiculata) released from rest at the default
