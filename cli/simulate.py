@@ -240,7 +240,7 @@ def bench_lbm_command(
 ) -> None:
     """The full coupled step (lattice + cut cells + rigid body): MLUPS and ms per step."""
     with command_errors():
-        from shared.sim.bench import bench_lbm
+        from services.bench.lbm import bench_lbm
 
         for name, value, low in (
             ("--grid", grid, 8),
