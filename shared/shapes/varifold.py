@@ -44,12 +44,19 @@ class VarifoldKernel:
 
 
 def face_measure(vertices: Any, faces: Any) -> tuple[Any, Any, Any]:
-    """(centres (m, 3), unit normals (m, 3), areas (m,)) of a mesh, torch, differentiable."""
+    """(centres (m, 3), unit normals (m, 3), areas (m,)) of a mesh, torch, differentiable.
+
+    ``vertices`` (n, 3) float, ``faces`` (m, 3) int64. Deterministic: its gradient has the
+    same bits on every run.
+    """
     import torch
 
-    tri = vertices[faces]
-    centres = tri.mean(dim=1)
-    cross = torch.linalg.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0], dim=1)
+    # index_select per corner, not vertices[faces]: the backward of advanced indexing adds
+    # into shared vertices from several threads in no fixed order (different bits from run
+    # to run); index_select's backward adds them in index order
+    a, b, c = (vertices.index_select(0, faces[:, k]) for k in range(3))
+    centres = (a + b + c) / 3.0
+    cross = torch.linalg.cross(b - a, c - a, dim=1)
     twice_area = torch.linalg.norm(cross, dim=1).clamp_min(1e-20)
     return centres, cross / twice_area[:, None], 0.5 * twice_area
 
