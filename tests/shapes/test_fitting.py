@@ -84,3 +84,22 @@ def test_native_varifold_matches_torch_in_value_and_gradient(
 def test_coarse_steps_must_be_positive(small_template) -> None:
     with pytest.raises(InvalidInput, match="coarse_steps"):
         fit_momentum(small_template, small_template, FitSettings(coarse_steps=0))
+
+
+def test_the_face_measure_gradient_has_the_same_bits_every_time() -> None:
+    import torch
+
+    from shared.shapes.template import disk_template
+
+    # big enough for torch to spread the gradient's scatter over threads
+    template = disk_template(rings=40)
+    faces = torch.as_tensor(template.faces)
+    weights = torch.randn(len(faces), 7, generator=torch.Generator().manual_seed(0))
+    grads = []
+    for _ in range(8):
+        q = torch.tensor(template.vertices, dtype=torch.float32, requires_grad=True)
+        centres, normals, areas = face_measure(q, faces)
+        out = torch.cat([centres, normals, areas[:, None]], dim=1)
+        (out * weights).sum().backward()
+        grads.append(q.grad.numpy().copy())
+    assert all(np.array_equal(grads[0], g) for g in grads[1:])
