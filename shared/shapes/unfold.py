@@ -10,14 +10,12 @@ converges to the surface. :func:`unfold` does this round by round, only around t
 that meet (and ``ring`` layers of their neighbours), so the simulated mesh grows by a few
 percent of its faces where a uniform subdivision would multiply them by 4 per level.
 
-On the natural 5000-vertex library this leaves every seed shot alone but one, and every
-blend of four of the paper's eight bases at 0.5 each, free of self-intersections; about
-half of them need refinement, the median shape none, the mean +4 % (seeds) and +6 %
-(blends) faces, the most +48 % and +182 %. The lattice's cut links do not grow with the
-faces (they are set by the lattice), so the simulator's cost hardly changes. The one seed
-left, a boat-shaped Scaphium wallichii (``seed120``), presses two sheets together along its
-midrib, where refinement does not converge within ``max_growth``: it is reported, and a
-task records it as infeasible.
+Only the long edges of a face are split (``split_ratio``): a triangle the flow stretched
+along one direction is cut across, not into four copies as thin as itself. A boat-shaped
+Scaphium wallichii of the natural library (``seed120``), whose two sheets meet along its
+midrib with triangles squeezed up to 70-fold across, needs it: cut into four, its slivers
+still met in 138 pairs of faces when the next round would have passed ``max_growth``
+(4 rounds, +184 % faces); cut across, its mesh is clean after 8 rounds at +187 %.
 
 The refinement is red-green: a face with all three edges marked splits into four similar
 ones, a face with one marked edge into two (which keeps the mesh conforming); a face with
@@ -47,8 +45,12 @@ class UnfoldSettings:
     """Layers of neighbouring faces refined with the faces that meet."""
     max_growth: float = 2.0
     """Refinement stops before the faces would exceed (1 + this) × the template's: a shape
-    that needs more (two sheets pressed together, not stretched triangles) is reported, and
-    the simulator's work, which grows with the faces, stays bounded."""
+    that needs more is reported, and the simulator's work, which grows with the faces,
+    stays bounded."""
+    split_ratio: float = 0.7
+    """An edge of a face being refined is split when it is at least this fraction of the
+    face's longest edge in the shot mesh: a triangle the flow stretched along one direction
+    is cut across its long edges, not into four thinner copies (0: every edge)."""
 
 
 @dataclass(frozen=True)
@@ -130,8 +132,12 @@ def unfold(
     most_faces = (1.0 + settings.max_growth) * template.n_faces
     while len(pairs) and rounds < settings.max_rounds:
         edges, face_edges = edge_table(faces)
+        chosen = _grow(faces, np.unique(pairs), settings.ring)
+        length = np.linalg.norm(points[edges[:, 0]] - points[edges[:, 1]], axis=1)
+        around = length[face_edges[chosen]]
+        long = around >= settings.split_ratio * around.max(axis=1, keepdims=True)
         marked = np.zeros(len(edges), dtype=bool)
-        marked[face_edges[_grow(faces, np.unique(pairs), settings.ring)]] = True
+        marked[face_edges[chosen][long]] = True
         finer, finer_faces, kept = refine(flat, faces, marked)
         if len(finer_faces) > most_faces:
             break

@@ -118,3 +118,17 @@ def test_folded_natural_shapes_are_unfolded_or_refused(seeds_dir: Path) -> None:
     np.testing.assert_array_equal(
         shape.mesh.vertices[: lib.template.n_vertices], plain.mesh.vertices
     )
+
+
+@pytest.mark.slow
+def test_the_boat_shaped_natural_seed_is_unfolded(seeds_dir: Path) -> None:
+    from shared.shapes.quality import count_self_intersections
+
+    lib = load_library("natural5000", [seeds_dir])
+    # seed120 presses two sheets together along its midrib: its slivers are split across
+    # their long edges (UnfoldSettings.split_ratio), where cutting them into four did not
+    # converge within max_growth
+    shape = shoot_seed(lib, ShapeWeights(weights={"seed120": 1.0}, mode=WeightMode.arbitrary))
+    assert shape.refinement_rounds > 0 and shape.self_intersections == 0
+    assert count_self_intersections(shape.mesh) == 0
+    assert shape.mesh.n_faces <= 3 * lib.template.n_faces
