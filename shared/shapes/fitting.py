@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import contextlib
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -29,7 +29,7 @@ from shared.shapes.kernels import (
     stdout_to_stderr,
 )
 from shared.shapes.mesh import TriangleMesh
-from shared.shapes.shooting import DEFAULT_STEPS, exp_map_torch
+from shared.shapes.shooting import DEFAULT_STEPS, exp_map, exp_map_torch
 from shared.shapes.varifold import VarifoldKernel, face_measure, inner, varifold_distance
 
 SMALL_PROBLEM_PAIRS = 4_000_000
@@ -63,6 +63,15 @@ class FitSettings:
     backend: str | KernelBackend = "auto"
     dtype: str = "float32"
     """Precision of the optimisation (the momenta are returned as float32 either way)."""
+    blend_candidates: int = 6
+    """Library seeds the starting blend is made of: those whose shots lie nearest the target."""
+    blend_iterations: int = 15
+    """L-BFGS iterations on the blend's weights (a few dimensions: cheap)."""
+    blend_width: float = 0.1
+    """σ_x of the varifold kernel while the blend's weights are fitted (fraction of the
+    diagonal)."""
+    blend_steps: int = 5
+    """Ralston steps of the shots that rank and blend the library's seeds."""
 
 
 @dataclass(frozen=True)
@@ -81,6 +90,8 @@ class FitResult:
     history: list[float] = field(default_factory=list)
     relative_distance: float = float("nan")
     """``mean_distance`` over the target's bounding-box diagonal."""
+    blend: dict[str, float] = field(default_factory=dict)
+    """The library blend the fit started from (key -> weight); empty without a library."""
 
 
 def mean_surface_distance(a: TriangleMesh, b: TriangleMesh) -> float:
@@ -105,15 +116,23 @@ def fit_momentum(
     settings: FitSettings = FitSettings(),
     *,
     initial: np.ndarray | None = None,
+    library: Mapping[str, np.ndarray] | None = None,
     progress: ProgressFn | None = None,
 ) -> FitResult:
-    """Log* of ``target`` on ``template``: the momentum whose Exp* matches it best."""
+    """Log* of ``target`` on ``template``: the momentum whose Exp* matches it best.
+
+    The optimisation starts from ``initial`` (N, 3) if given, else from the nearest blend of
+    ``library`` (key -> (N, 3) momenta on this template, see :func:`nearest_blend`) if
+    given, else from zero.
+    """
     import torch
 
     if len(settings.widths) != len(settings.iterations):
         raise InvalidInput("fit settings: widths and iterations need one entry per stage")
     if settings.coarse_steps is not None and settings.coarse_steps < 1:
         raise InvalidInput(f"fit settings: coarse_steps must be >= 1, got {settings.coarse_steps}")
+    if library is not None and not library:
+        raise InvalidInput("the library to start Log* from holds no seeds")
     backend = resolve_backend(settings.backend)
     threads = torch.get_num_threads()
     if template.n_faces * max(template.n_faces, target.n_faces) < SMALL_PROBLEM_PAIRS:
@@ -122,7 +141,7 @@ def fit_momentum(
     quiet = stdout_to_stderr() if backend.name == "keops" else contextlib.nullcontext()
     try:
         with quiet:
-            return _fit(template, target, settings, backend, initial, progress)
+            return _fit(template, target, settings, backend, initial, library, progress)
     finally:
         torch.set_num_threads(threads)
 
@@ -137,9 +156,10 @@ class _Stage:
         history: list[float],
         total: int,
         progress: ProgressFn | None,
+        memory: int,
     ) -> None:
         self.p, self.objective, self.history = p, objective, history
-        self.total, self.progress = total, progress
+        self.total, self.progress, self.memory = total, progress, memory
         self.last = float("nan")
 
     def value_and_grad(self, x: np.ndarray) -> tuple[float, np.ndarray]:
@@ -159,16 +179,119 @@ class _Stage:
             self.progress(len(self.history), self.total, self.last)
 
 
+@dataclass(frozen=True)
+class _Problem:
+    """What every stage of one fit shares: the template and the target's measure, torch."""
+
+    q0: Any
+    faces: Any
+    target: tuple[Any, Any, Any]
+    diagonal: float
+    settings: FitSettings
+    backend: KernelBackend
+
+    def data_term(self, p: Any, kernel: VarifoldKernel, t_self: Any, steps: int) -> Any:
+        """e(Exp*_p(S), T) / ⟨T, T⟩ shot with ``steps`` Ralston steps; differentiable."""
+        q1 = exp_map_torch(self.q0, p, sigma=self.settings.sigma, steps=steps, backend=self.backend)
+        measure = face_measure(q1, self.faces)
+        return varifold_distance(measure, self.target, kernel, t_self) / t_self
+
+    def kernel(self, width: float) -> tuple[VarifoldKernel, Any]:
+        """The varifold kernel of a width (fraction of the diagonal) and ⟨T, T⟩ under it."""
+        import torch
+
+        kernel = VarifoldKernel(space=width * self.diagonal, normal=self.settings.normal_sigma)
+        with torch.no_grad():
+            return kernel, inner(self.target, self.target, kernel)
+
+
+def _minimise(stage: _Stage, x0: np.ndarray, iterations: int, bounds: Any = None) -> np.ndarray:
+    """L-BFGS-B from ``x0`` for at most ``iterations`` iterations; the best point found."""
+    from scipy.optimize import minimize
+
+    answer = minimize(
+        stage.value_and_grad,
+        x0,
+        jac=True,
+        method="L-BFGS-B",
+        bounds=bounds,
+        callback=stage.on_iteration,
+        options={
+            "maxiter": iterations,
+            "maxcor": stage.memory,
+            "maxfun": 3 * iterations,
+        },
+    )
+    return np.asarray(answer.x)
+
+
+def nearest_blend(
+    problem: _Problem,
+    template: TriangleMesh,
+    target: TriangleMesh,
+    library: Mapping[str, np.ndarray],
+    history: list[float],
+    total: int,
+    progress: ProgressFn | None,
+) -> dict[str, float]:
+    """Weights (each in [0, 1], the arbitrary mode's box) of the library blend nearest the
+    target: the ``blend_candidates`` seeds whose shots lie nearest it (mean nearest-vertex
+    distance both ways), then their weights fitted by L-BFGS on the varifold term at
+    ``blend_width``, starting from the nearest seed alone.
+
+    A blend of natural seeds already has their long wings and thin sheets, which a fit
+    from zero momentum spends most of its iterations growing.
+    """
+    import torch
+    from scipy.spatial import cKDTree
+
+    settings = problem.settings
+    goal, goal_points = cKDTree(target.vertices), np.asarray(target.vertices)
+    scores = []
+    for key in sorted(library):
+        try:
+            shot = exp_map(
+                template.vertices,
+                library[key],
+                sigma=settings.sigma,
+                steps=settings.blend_steps,
+                backend=problem.backend,
+            ).points
+        except InvalidInput:  # blew up at this step count: not a candidate
+            continue
+        there = float(np.mean(goal.query(shot)[0]))
+        back = float(np.mean(cKDTree(shot).query(goal_points)[0]))
+        scores.append((there + back, key))
+    if not scores:
+        raise InvalidInput("no seed of the library can be shot to start Log* from")
+    chosen = [key for _, key in sorted(scores)[: max(1, settings.blend_candidates)]]
+    dtype = problem.q0.dtype
+    basis = torch.as_tensor(np.stack([library[k] for k in chosen]), dtype=dtype)
+    weights = torch.zeros(len(chosen), dtype=dtype, requires_grad=True)
+    kernel, t_self = problem.kernel(settings.blend_width)
+
+    def objective() -> tuple[Any, Any]:
+        p = torch.einsum("k,kij->ij", weights, basis)
+        e = problem.data_term(p, kernel, t_self, settings.blend_steps)
+        return settings.data_weight * e, e
+
+    x0 = np.zeros(len(chosen))
+    x0[0] = 1.0
+    stage = _Stage(weights, objective, history, total, progress, settings.history)
+    w = _minimise(stage, x0, settings.blend_iterations, bounds=[(0.0, 1.0)] * len(chosen))
+    return {key: float(v) for key, v in zip(chosen, w, strict=True)}
+
+
 def _fit(
     template: TriangleMesh,
     target: TriangleMesh,
     settings: FitSettings,
     backend: KernelBackend,
     initial: np.ndarray | None,
+    library: Mapping[str, np.ndarray] | None,
     progress: ProgressFn | None,
 ) -> FitResult:
     import torch
-    from scipy.optimize import minimize
 
     if backend.name == "keops" and getattr(backend, "device", "cpu") != "cpu":
         device = torch.device(getattr(backend, "device", "cpu"))
@@ -176,57 +299,66 @@ def _fit(
         device = torch.device("cpu")
     start = time.perf_counter()
     real = getattr(torch, settings.dtype)
-    q0 = torch.as_tensor(np.asarray(template.vertices), dtype=real, device=device)
     faces = torch.as_tensor(template.faces, device=device)
-    t_measure = face_measure(
-        torch.as_tensor(np.asarray(target.vertices), dtype=real, device=device),
-        torch.as_tensor(target.faces, device=device),
+    problem = _Problem(
+        q0=torch.as_tensor(np.asarray(template.vertices), dtype=real, device=device),
+        faces=faces,
+        target=face_measure(
+            torch.as_tensor(np.asarray(target.vertices), dtype=real, device=device),
+            torch.as_tensor(target.faces, device=device),
+        ),
+        diagonal=_diagonal(target),
+        settings=settings,
+        backend=backend,
     )
-    diag = _diagonal(target)
-    p0 = np.zeros_like(template.vertices, dtype=np.float32) if initial is None else initial
+    use_library = initial is None and library is not None
+    total_iterations = sum(settings.iterations) + (settings.blend_iterations if use_library else 0)
+    history: list[float] = []
+    blend: dict[str, float] = {}
+    if initial is not None:
+        p0 = np.asarray(initial)
+    elif library is not None:
+        blend = nearest_blend(
+            problem, template, target, library, history, total_iterations, progress
+        )
+        p0 = np.zeros((template.n_vertices, 3))
+        for key, w in blend.items():
+            p0 += w * np.asarray(library[key], dtype=np.float64)
+    else:
+        p0 = np.zeros_like(template.vertices, dtype=np.float32)
     if np.shape(p0) != (template.n_vertices, 3):
         raise InvalidInput(f"initial momentum must have shape ({template.n_vertices}, 3)")
     p = torch.tensor(np.asarray(p0), dtype=real, device=device, requires_grad=True)
-    total_iterations = sum(settings.iterations)
-    history: list[float] = []
     data_value = float("nan")
     last = len(settings.widths) - 1
     for index, (width, iterations) in enumerate(
         zip(settings.widths, settings.iterations, strict=True)
     ):
-        kernel = VarifoldKernel(space=width * diag, normal=settings.normal_sigma)
+        kernel, t_self = problem.kernel(width)
         coarse = settings.coarse_steps if index < last else None
         steps = settings.steps if coarse is None else coarse
-        with torch.no_grad():
-            t_self = inner(t_measure, t_measure, kernel)
 
         def objective(
             kernel: VarifoldKernel = kernel, t_self: torch.Tensor = t_self, steps: int = steps
         ) -> tuple:
-            q1 = exp_map_torch(q0, p, sigma=settings.sigma, steps=steps, backend=backend)
-            e = varifold_distance(face_measure(q1, faces), t_measure, kernel, t_self) / t_self
-            v0, _ = backend.field_torch(q0, p, settings.sigma)
+            e = problem.data_term(p, kernel, t_self, steps)
+            v0, _ = backend.field_torch(problem.q0, p, settings.sigma)
             kinetic = 0.5 * (p * v0).sum()
             return settings.data_weight * e + kinetic, e
 
-        stage = _Stage(p, objective, history, total_iterations, progress)
-        answer = minimize(
-            stage.value_and_grad,
-            p.detach().cpu().numpy().astype(np.float64).ravel(),
-            jac=True,
-            method="L-BFGS-B",
-            callback=stage.on_iteration,
-            options={"maxiter": iterations, "maxcor": settings.history, "maxfun": 3 * iterations},
-        )
+        stage = _Stage(p, objective, history, total_iterations, progress, settings.history)
+        x = _minimise(stage, p.detach().cpu().numpy().astype(np.float64).ravel(), iterations)
         with torch.no_grad():
-            p.copy_(torch.from_numpy(answer.x.reshape(p.shape)))
+            p.copy_(torch.from_numpy(x.reshape(p.shape)))
             data_value = float(objective()[1])
     done = len(history)
     momentum = p.detach().cpu().numpy().astype(np.float32)
     with torch.no_grad():
-        v0, _ = backend.field_torch(q0, p, settings.sigma)
+        v0, _ = backend.field_torch(problem.q0, p, settings.sigma)
         kinetic = float(0.5 * (p * v0).sum())
-        q1 = exp_map_torch(q0, p, sigma=settings.sigma, steps=settings.steps, backend=backend)
+        q1 = exp_map_torch(
+            problem.q0, p, sigma=settings.sigma, steps=settings.steps, backend=backend
+        )
     shape = template.with_vertices(q1.cpu().numpy().astype(np.float64))
     seconds = time.perf_counter() - start
     distance = mean_surface_distance(shape, target)
@@ -239,5 +371,6 @@ def _fit(
         kinetic_energy=kinetic,
         mean_distance=distance,
         history=history,
-        relative_distance=distance / diag,
+        relative_distance=distance / problem.diagonal,
+        blend=blend,
     )

@@ -103,3 +103,22 @@ def test_the_face_measure_gradient_has_the_same_bits_every_time() -> None:
         (out * weights).sum().backward()
         grads.append(q.grad.numpy().copy())
     assert all(np.array_equal(grads[0], g) for g in grads[1:])
+
+
+def test_log_starts_from_the_nearest_library_blend(small_template) -> None:
+    library = {f"s{k}": smooth_momentum(small_template, seed=10 + k) for k in range(4)}
+    truth = 0.7 * library["s1"] + 0.4 * library["s2"]
+    target = small_template.with_vertices(
+        exp_map(small_template.vertices, truth).points.astype(np.float64)
+    )
+    # no full-momentum stage: the answer is the blend itself
+    only_blend = FitSettings(widths=(), iterations=(), blend_candidates=3, blend_iterations=30)
+    result = fit_momentum(small_template, target, only_blend, library=library)
+    assert set(result.blend) <= set(library) and len(result.blend) == 3
+    assert all(0.0 <= w <= 1.0 for w in result.blend.values())
+    expected = sum(w * library[k] for k, w in result.blend.items())
+    np.testing.assert_allclose(result.momentum, expected, atol=1e-6)
+    again = fit_momentum(small_template, target, only_blend, library=library)
+    assert again.blend == result.blend
+    zero = fit_momentum(small_template, target, FitSettings(widths=(), iterations=()))
+    assert result.relative_distance < 0.5 * zero.relative_distance
