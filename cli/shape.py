@@ -128,17 +128,72 @@ def _shoot_summary(payload: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+LIBRARY_AUTO = "auto"
+"""``shape fit --library`` default: the template's own folder, when it holds a library."""
+
+LIBRARY_NONE = "none"
+"""``shape fit --library none``: start Log* from zero momentum."""
+
+
+def fit_library(
+    reference: str, template_path: Path, n_vertices: int, withhold: str | None
+) -> dict[str, np.ndarray] | None:
+    """The momenta ``shape fit`` starts its blend from (None: from zero), less ``withhold``."""
+    from shared.shapes.library import MOMENTA_FILE, load_library
+
+    if reference == LIBRARY_NONE:
+        if withhold:
+            raise InvalidInput("--withhold needs a library to withhold seeds from")
+        return None
+    if reference == LIBRARY_AUTO:
+        folder = template_path.resolve().parent
+        if not (folder / MOMENTA_FILE).is_file():
+            if withhold:
+                raise InvalidInput(f"--withhold: {folder} holds no library")
+            return None
+        lib = load_library(folder)
+    else:
+        lib = load_library(reference, settings().library_dirs)
+    if lib.template.n_vertices != n_vertices:
+        raise InvalidInput(
+            f"library {lib.name!r} is on a {lib.template.n_vertices}-vertex template, "
+            f"the fit's template has {n_vertices}"
+        )
+    momenta = dict(lib.momenta)
+    for key in filter(None, (k.strip() for k in (withhold or "").split(","))):
+        lib.momentum(key)  # UnknownKey for a seed the library lacks
+        momenta.pop(key, None)
+    if not momenta:
+        raise InvalidInput("--withhold leaves no seed in the library")
+    return momenta
+
+
 @shape_app.command("fit")
 def fit(
     template: Path = typer.Option(..., "--template", help="template mesh"),
     target: Path = typer.Option(..., "--target", help="target mesh"),
-    out: Path = typer.Option(..., "--out", help="momentum to write (.npy, (N, 3) float32)"),
+    out: Path | None = typer.Option(None, "--out", help="momentum to write (.npy, (N, 3) float32)"),
     shape_out: Path | None = typer.Option(None, "--shape", help="also write the fitted shape"),
+    library: str = typer.Option(
+        LIBRARY_AUTO,
+        "--library",
+        help="seeds to start from (their nearest blend): auto (the template's folder), "
+        "none (zero momentum), a name or a folder",
+    ),
+    withhold: str | None = typer.Option(
+        None, "--withhold", help="seed keys left out of the library: seed71,seed72"
+    ),
     data_weight: float = typer.Option(1e4, "--data-weight", help="λ of the varifold term"),
     backend: str = typer.Option("auto", "--backend", help="auto, native, keops, torch"),
     as_json: bool = typer.Option(False, "--json", help="print one JSON object"),
 ) -> None:
-    """Log*: fit the momentum whose Exp* of the template matches the target."""
+    """Log*: fit the momentum whose Exp* of the template matches the target.
+
+    The fit starts from the blend of library seeds nearest the target (by default the
+    library in the template's folder, if there is one), then fits every vertex's momentum,
+    coarse to fine. ``relative_distance`` is the mean distance between the fitted shape and
+    the target (both ways) over the target's bounding-box diagonal.
+    """
     with command_errors():
         from shared.shapes.fitting import FitSettings, fit_momentum
         from shared.shapes.mesh_io import load_mesh, save_mesh
@@ -146,18 +201,21 @@ def fit(
         if not np.isfinite(data_weight) or data_weight <= 0:
             raise InvalidInput(f"--data-weight must be a positive number, got {data_weight}")
         base, goal = load_mesh(template), load_mesh(target)
+        momenta = fit_library(library, template, base.n_vertices, withhold)
         with progress_bar("Log*") as report:
             result = fit_momentum(
                 base,
                 goal,
                 FitSettings(data_weight=data_weight, backend=backend),
+                library=momenta,
                 progress=report,
             )
-        np.save(out, result.momentum)
+        if out is not None:
+            np.save(out, result.momentum)
         if shape_out is not None:
             save_mesh(result.shape, shape_out)
         payload = {
-            "out": str(out),
+            "out": None if out is None else str(out),
             "seconds": result.seconds,
             "iterations": result.iterations,
             "data_term": result.data_term,
@@ -165,6 +223,7 @@ def fit(
             "relative_distance": result.relative_distance,
             "kinetic_energy": result.kinetic_energy,
             "vertices": base.n_vertices,
+            "blend": result.blend,
         }
         emit(payload, as_json)
 
