@@ -17,6 +17,13 @@ midrib with triangles squeezed up to 70-fold across, needs it: cut into four, it
 still met in 138 pairs of faces when the next round would have passed ``max_growth``
 (4 rounds, +184 % faces); cut across, its mesh is clean after 8 rounds at +187 %.
 
+On the natural 5000-vertex library this leaves every seed shot alone, and every blend of
+four of the paper's eight bases at 0.5 each, free of self-intersections (checked again by
+the full search): 24 of the 55 seeds and 35 of the 70 blends need refinement; faces grow
+by a median of 0 % and 0.3 %, a mean of 6.5 % and 5.2 %, at most +187 % (seed120; the
+next seed +45 %) and +160 %. The lattice's cut links do not grow with the faces (they are
+set by the lattice), so the simulator's cost hardly changes.
+
 The refinement is red-green: a face with all three edges marked splits into four similar
 ones, a face with one marked edge into two (which keeps the mesh conforming); a face with
 two marked edges gets its third marked too. New vertices are edge midpoints *in the
