@@ -208,3 +208,24 @@ def test_an_invalid_shape_is_written_and_exits_with_its_own_status(
     assert payload["valid"] is False and payload["self_intersections"] == 41
     assert "warning: the shape is not valid" in err and "Traceback" not in err
     assert load_mesh(tmp_path / "s.ply").n_faces == payload["faces"]
+
+
+def test_fit_starts_from_the_templates_library_less_what_is_withheld(tmp_path: Path) -> None:
+    from cli.shape import fit_library
+    from shared.shapes.library import write_library
+
+    template = disk_template(rings=3)
+    momenta = {f"seed{k}0": smooth_momentum(template, seed=k) for k in range(3)}
+    folder = write_library(tmp_path / "lib", template, momenta)
+    t_path = folder / "template.ply"
+    n = template.n_vertices
+    assert set(fit_library("auto", t_path, n, "seed10")) == {"seed00", "seed20"}
+    assert fit_library("none", t_path, n, None) is None
+    lone = save_mesh(template, tmp_path / "lone.ply")
+    assert fit_library("auto", lone, n, None) is None
+    target = template.with_vertices(exp_map(template.vertices, momenta["seed10"]).points)
+    g_path = save_mesh(target.with_vertices(target.vertices.astype(float)), tmp_path / "g.ply")
+    fit = ["shape", "fit", "--template", str(t_path), "--target", str(g_path)]
+    _refused([*fit, "--withhold", "seed99"], "seed99")
+    _refused([*fit, "--library", "none", "--withhold", "seed10"], "needs a library")
+    _refused([*fit, "--withhold", "seed00,seed10,seed20"], "leaves no seed")
