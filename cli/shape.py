@@ -195,7 +195,9 @@ def fit(
     the target (both ways) over the target's bounding-box diagonal.
     """
     with command_errors():
-        from shared.shapes.fitting import FitSettings, fit_momentum
+        from dataclasses import replace
+
+        from shared.shapes.fitting import FROM_LIBRARY, FitSettings, fit_momentum
         from shared.shapes.mesh_io import load_mesh, save_mesh
 
         if not np.isfinite(data_weight) or data_weight <= 0:
@@ -206,7 +208,11 @@ def fit(
             result = fit_momentum(
                 base,
                 goal,
-                FitSettings(data_weight=data_weight, backend=backend),
+                replace(
+                    FitSettings() if momenta is None else FROM_LIBRARY,
+                    data_weight=data_weight,
+                    backend=backend,
+                ),
                 library=momenta,
                 progress=report,
             )
