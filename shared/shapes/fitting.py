@@ -14,8 +14,8 @@ Given a library, the first stage starts from the nearest blend of its seeds
 (:func:`nearest_blend`) instead of zero momentum. On seed71 of the natural 5000-vertex
 library, withheld from it, that blend alone (six candidates, 15 iterations at 5 Ralston
 steps) lies at a mean distance of 3.7 % of the target's diagonal, after 20 CPU seconds;
-the stages of :data:`FROM_LIBRARY` then bring it to 1.6 % (75 iterations in all, 101 CPU
-seconds).
+the stages of :data:`FROM_LIBRARY` then bring it to 0.94 % (105 iterations in all, 156
+CPU seconds).
 
 Every part is deterministic (the native kernels fix their summation order, the face
 measure's gradient adds in index order, L-BFGS-B runs a fixed schedule): the same inputs
@@ -85,10 +85,11 @@ class FitSettings:
     """Ralston steps of the shots that rank and blend the library's seeds."""
 
 
-FROM_LIBRARY = FitSettings(widths=(0.1, 0.04, 0.015), iterations=(15, 15, 30), coarse_steps=5)
+FROM_LIBRARY = FitSettings(widths=(0.1, 0.04, 0.015), iterations=(15, 15, 60), coarse_steps=5)
 """Stages after a library start: its blend already has the target's overall shape, so the
 coarsest widths are left out and the finest goes further. On seed71 withheld from the
-natural library: 1.6 % of the diagonal after 75 iterations, 101 CPU seconds."""
+natural library: 0.94 % of the diagonal after 105 iterations, 85 s on 2 cores (156 CPU
+seconds); with 30 iterations in the last stage, 1.6 % (101 CPU seconds)."""
 
 
 @dataclass(frozen=True)
