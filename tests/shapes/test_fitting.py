@@ -122,3 +122,19 @@ def test_log_starts_from_the_nearest_library_blend(small_template) -> None:
     assert again.blend == result.blend
     zero = fit_momentum(small_template, target, FitSettings(widths=(), iterations=()))
     assert result.relative_distance < 0.5 * zero.relative_distance
+
+
+@pytest.mark.slow
+def test_log_fits_a_withheld_natural_seed_the_same_twice(seeds_dir) -> None:
+    from shared.shapes.fitting import FROM_LIBRARY
+    from shared.shapes.library import load_library
+
+    lib = load_library("natural5000", [seeds_dir])
+    t = lib.template
+    target = t.with_vertices(exp_map(t.vertices, lib.momentum("seed71")).points.astype(float))
+    others = {k: m for k, m in lib.momenta.items() if k != "seed71"}
+    first = fit_momentum(t, target, FROM_LIBRARY, library=others)
+    assert "seed71" not in first.blend
+    assert first.relative_distance <= RECOVERY_TOLERANCE
+    again = fit_momentum(t, target, FROM_LIBRARY, library=others)
+    np.testing.assert_array_equal(again.momentum, first.momentum)
