@@ -84,3 +84,57 @@ def test_native_varifold_matches_torch_in_value_and_gradient(
 def test_coarse_steps_must_be_positive(small_template) -> None:
     with pytest.raises(InvalidInput, match="coarse_steps"):
         fit_momentum(small_template, small_template, FitSettings(coarse_steps=0))
+
+
+def test_the_face_measure_gradient_has_the_same_bits_every_time() -> None:
+    import torch
+
+    from shared.shapes.template import disk_template
+
+    # big enough for torch to spread the gradient's scatter over threads
+    template = disk_template(rings=40)
+    faces = torch.as_tensor(template.faces)
+    weights = torch.randn(len(faces), 7, generator=torch.Generator().manual_seed(0))
+    grads = []
+    for _ in range(8):
+        q = torch.tensor(template.vertices, dtype=torch.float32, requires_grad=True)
+        centres, normals, areas = face_measure(q, faces)
+        out = torch.cat([centres, normals, areas[:, None]], dim=1)
+        (out * weights).sum().backward()
+        grads.append(q.grad.numpy().copy())
+    assert all(np.array_equal(grads[0], g) for g in grads[1:])
+
+
+def test_log_starts_from_the_nearest_library_blend(small_template) -> None:
+    library = {f"s{k}": smooth_momentum(small_template, seed=10 + k) for k in range(4)}
+    truth = 0.7 * library["s1"] + 0.4 * library["s2"]
+    target = small_template.with_vertices(
+        exp_map(small_template.vertices, truth).points.astype(np.float64)
+    )
+    # no full-momentum stage: the answer is the blend itself
+    only_blend = FitSettings(widths=(), iterations=(), blend_candidates=3, blend_iterations=30)
+    result = fit_momentum(small_template, target, only_blend, library=library)
+    assert set(result.blend) <= set(library) and len(result.blend) == 3
+    assert all(0.0 <= w <= 1.0 for w in result.blend.values())
+    expected = sum(w * library[k] for k, w in result.blend.items())
+    np.testing.assert_allclose(result.momentum, expected, atol=1e-6)
+    again = fit_momentum(small_template, target, only_blend, library=library)
+    assert again.blend == result.blend
+    zero = fit_momentum(small_template, target, FitSettings(widths=(), iterations=()))
+    assert result.relative_distance < 0.5 * zero.relative_distance
+
+
+@pytest.mark.slow
+def test_log_fits_a_withheld_natural_seed_the_same_twice(seeds_dir) -> None:
+    from shared.shapes.fitting import FROM_LIBRARY
+    from shared.shapes.library import load_library
+
+    lib = load_library("natural5000", [seeds_dir])
+    t = lib.template
+    target = t.with_vertices(exp_map(t.vertices, lib.momentum("seed71")).points.astype(float))
+    others = {k: m for k, m in lib.momenta.items() if k != "seed71"}
+    first = fit_momentum(t, target, FROM_LIBRARY, library=others)
+    assert "seed71" not in first.blend
+    assert first.relative_distance <= RECOVERY_TOLERANCE
+    again = fit_momentum(t, target, FROM_LIBRARY, library=others)
+    np.testing.assert_array_equal(again.momentum, first.momentum)
