@@ -30,7 +30,15 @@ from pydantic import (
 from shared.errors import InvalidInput
 
 ARBITRARY_WEIGHT_SUM_MAX = 2.0
-"""The paper's "arbitrary combination": each weight in [0, 1], their sum at most 2."""
+"""The paper's "arbitrary combination": each weight in [0, 1], their sum at most 2 (the
+default cap; a task may set its own, as the paper's Sec. 9.3–9.5 do)."""
+
+WEIGHT_SUM_CEILING = 64.0
+"""The largest cap of an arbitrary weight sum accepted: the most bases a task may name."""
+
+
+def _at_default_sum(cap: float) -> bool:
+    return cap == ARBITRARY_WEIGHT_SUM_MAX
 
 
 def _finite(x: float) -> float:
@@ -61,6 +69,14 @@ class ShapeWeights(Contract):
 
     weights: dict[str, Finite] = Field(min_length=1, description="seed key -> weight")
     mode: WeightMode = WeightMode.arbitrary
+    sum_max: Finite = Field(
+        ARBITRARY_WEIGHT_SUM_MAX,
+        gt=0,
+        le=WEIGHT_SUM_CEILING,
+        # Left out of dumps at the default, so that stored and sent weights read as before.
+        exclude_if=_at_default_sum,
+        description="arbitrary mode: the cap of the weights' sum",
+    )
 
     @model_validator(mode="after")
     def _check_bounds(self, info: ValidationInfo) -> ShapeWeights:
@@ -73,10 +89,8 @@ class ShapeWeights(Contract):
         else:
             if any(w < 0 or w > 1 for w in values):
                 raise ValueError("arbitrary weights must each lie in [0, 1]")
-            if sum(values) > ARBITRARY_WEIGHT_SUM_MAX + 1e-9:
-                raise ValueError(
-                    f"arbitrary weights must sum to at most {ARBITRARY_WEIGHT_SUM_MAX}"
-                )
+            if sum(values) > self.sum_max + 1e-9:
+                raise ValueError(f"arbitrary weights must sum to at most {self.sum_max:g}")
         keys = (info.context or {}).get("seed_keys") if info else None
         if keys is not None:
             unknown = sorted(set(self.weights) - set(keys))
@@ -306,6 +320,13 @@ class TaskSpec(Contract):
     library: LibraryName = "builtin"
     bases: list[str] = Field(min_length=1, max_length=64)
     mode: WeightMode = WeightMode.barycentric
+    weight_sum_max: Finite = Field(
+        ARBITRARY_WEIGHT_SUM_MAX,
+        gt=0,
+        le=WEIGHT_SUM_CEILING,
+        exclude_if=_at_default_sum,
+        description="arbitrary mode: the cap of the weights' sum (the paper's 2 by default)",
+    )
     initial_weights: dict[str, Finite] | None = None
     alpha: AlphaDistribution | None = Field(None, description="None: the task kind's default")
     simulation: SimulationSpec | None = Field(None, description="None: the task kind's default")
@@ -331,7 +352,9 @@ class TaskSpec(Contract):
             extra = sorted(set(self.initial_weights) - set(self.bases))
             if extra:
                 raise ValueError(f"initial_weights name seeds not in bases: {', '.join(extra)}")
-            ShapeWeights(weights=self.initial_weights, mode=self.mode)
+            ShapeWeights(weights=self.initial_weights, mode=self.mode, sum_max=self.weight_sum_max)
+        if self.mode is WeightMode.barycentric and not _at_default_sum(self.weight_sum_max):
+            raise ValueError("weight_sum_max applies to the arbitrary mode only")
         if self.kind == "custom" and not self.loss_terms:
             raise ValueError("a custom task needs at least one loss term")
         if self.kind != "custom" and self.loss_terms:

@@ -103,7 +103,7 @@ class BatchOptimizer(Optimizer):
         super().__init__(spec)
         check_task_spec(spec)
         self.options = spec.optimizer
-        self.space = WeightSpace(spec.bases, spec.mode)
+        self.space = WeightSpace(spec.bases, spec.mode, spec.weight_sum_max)
         self.alpha_distribution = alpha_for(spec)
         self._fixed_alpha = (
             nominal_alpha(self.alpha_distribution) if self.options.deterministic else None

@@ -4,7 +4,8 @@ Optimisers work on vectors x (n,) float64, one entry per base in the task's orde
 
 - **barycentric**: the probability simplex {x ≥ 0, Σx = 1}. The seed's coefficients are
   x / Σx whatever the scale, so optimisers keep x on the simplex to make it unique.
-- **arbitrary**: {0 ≤ x_i ≤ 1, Σx ≤ 2} (the paper's "arbitrary combination").
+- **arbitrary**: {0 ≤ x_i ≤ 1, Σx ≤ c} (the paper's "arbitrary combination"; the cap c is 2
+  unless the task sets its own).
 """
 
 from __future__ import annotations
@@ -63,11 +64,17 @@ def project_capped(x: np.ndarray, total: float) -> np.ndarray:
 class WeightSpace:
     """The feasible set of one task's weights."""
 
-    def __init__(self, bases: Sequence[str], mode: WeightMode) -> None:
+    def __init__(
+        self, bases: Sequence[str], mode: WeightMode, sum_max: float = ARBITRARY_WEIGHT_SUM_MAX
+    ) -> None:
         if not bases:
             raise InvalidInput("a weight space needs at least one base")
+        if not sum_max > 0:
+            raise InvalidInput(f"the cap of the weight sum must be positive, not {sum_max}")
         self.bases = list(bases)
         self.mode = WeightMode(mode)
+        self.sum_max = float(sum_max)
+        """Arbitrary mode: the cap c of Σx."""
 
     @property
     def dim(self) -> int:
@@ -80,7 +87,7 @@ class WeightSpace:
             raise InvalidInput(f"weights must be {self.dim} finite numbers")
         if self.mode is WeightMode.barycentric:
             return project_simplex(x)
-        return project_capped(x, ARBITRARY_WEIGHT_SUM_MAX)
+        return project_capped(x, self.sum_max)
 
     def contains(self, x: np.ndarray) -> bool:
         """Whether x (n,) lies in the space, up to ``TOL.membership``."""
@@ -90,7 +97,7 @@ class WeightSpace:
             return False
         if self.mode is WeightMode.barycentric:
             return abs(float(x.sum()) - 1.0) <= eps * self.dim
-        return bool(np.all(x <= 1.0 + eps)) and float(x.sum()) <= ARBITRARY_WEIGHT_SUM_MAX + eps
+        return bool(np.all(x <= 1.0 + eps)) and float(x.sum()) <= self.sum_max + eps
 
     def normalise(self, x: np.ndarray) -> np.ndarray:
         """Map a point of the unit cube [0, 1]ⁿ into the space.
@@ -102,13 +109,13 @@ class WeightSpace:
         if self.mode is WeightMode.barycentric:
             total = float(x.sum())
             return x / total if total > 0 else np.full(self.dim, 1.0 / self.dim)
-        return project_capped(x, ARBITRARY_WEIGHT_SUM_MAX)
+        return project_capped(x, self.sum_max)
 
     def sample_uniform(self, rng: np.random.Generator, count: int) -> np.ndarray:
         """``count`` points uniform over the space, (count, n) float64.
 
         Barycentric: flat Dirichlet. Arbitrary: uniform over the scaled simplex
-        {x ≥ 0, Σx ≤ 2} with the points that leave the unit cube rejected (most are kept:
+        {x ≥ 0, Σx ≤ c} with the points that leave the unit cube rejected (most are kept:
         the cube cuts off little of that simplex for n ≥ 3).
         """
         n = self.dim
@@ -118,9 +125,9 @@ class WeightSpace:
         accepted: list[np.ndarray] = []
         have = 0
         while have < count:
-            # n + 1 exponentials: the last one is the slack 2 − Σx of the simplex.
+            # n + 1 exponentials: the last one is the slack c − Σx of the simplex.
             e = rng.standard_exponential((2 * count, n + 1))
-            x = ARBITRARY_WEIGHT_SUM_MAX * e[:, :n] / e.sum(axis=1, keepdims=True)
+            x = self.sum_max * e[:, :n] / e.sum(axis=1, keepdims=True)
             keep = x[np.all(x <= 1.0, axis=1)]
             accepted.append(keep)
             have += len(keep)
@@ -142,7 +149,9 @@ class WeightSpace:
             )
         clean = np.maximum(x, 0.0)
         return ShapeWeights(
-            weights={b: float(v) for b, v in zip(self.bases, clean, strict=True)}, mode=self.mode
+            weights={b: float(v) for b, v in zip(self.bases, clean, strict=True)},
+            mode=self.mode,
+            sum_max=self.sum_max,
         )
 
     def start(self, initial: Mapping[str, float] | None) -> np.ndarray:
@@ -159,6 +168,7 @@ class WeightSpace:
             return x / total
         if not self.contains(x):
             raise InvalidInput(
-                "initial weights lie outside the arbitrary space (each in [0, 1], sum ≤ 2)"
+                "initial weights lie outside the arbitrary space "
+                f"(each in [0, 1], sum ≤ {self.sum_max:g})"
             )
         return x
