@@ -21,6 +21,7 @@ _TOPICS = (
     "demo",
     "optimize",
     "study",
+    "paper",
     "service",
 )
 """Modules of this package that add commands."""

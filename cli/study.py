@@ -48,13 +48,18 @@ class StudyPlan:
 class JobRunner:
     """Runs sample specs as jobs: embedded store, inline executor, the worker's job function."""
 
-    def __init__(self, config: Settings) -> None:
+    def __init__(self, config: Settings, store: Any = None) -> None:
+        """``store``: run against that store (a study's own, left open) instead of a
+        throw-away one."""
         from services.executors import InlineExecutor
         from shared.store import Store
 
-        self._folder = tempfile.TemporaryDirectory(prefix="samara-study-")
-        self.store = Store(f"sqlite:///{Path(self._folder.name) / 'study.db'}")
-        self.store.migrate()
+        self._folder: tempfile.TemporaryDirectory[str] | None = None
+        if store is None:
+            self._folder = tempfile.TemporaryDirectory(prefix="samara-study-")
+            store = Store(f"sqlite:///{Path(self._folder.name) / 'study.db'}")
+            store.migrate()
+        self.store = store
         self.executor = InlineExecutor(config, self.store)
 
     def run(self, specs: list[SampleSpec]) -> dict[str, dict[str, Any]]:
@@ -75,8 +80,9 @@ class JobRunner:
 
     def close(self) -> None:
         self.executor.close()
-        self.store.dispose()
-        self._folder.cleanup()
+        if self._folder is not None:
+            self.store.dispose()
+            self._folder.cleanup()
 
 
 class _SpecMaker:

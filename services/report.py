@@ -36,7 +36,8 @@ def no_loss_reasons(rows: list[Any]) -> list[dict[str, Any]]:
     ]
 
 
-def _loss_curve_png(rows: list[Any], path: Path) -> None:
+def loss_curve_png(rows: list[Any], path: Path) -> None:
+    """The losses of a task's samples by iteration (rows with iteration, role, loss)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -109,7 +110,7 @@ def write_run_folder(store: Store, shapes: ShapeService, task_id: str, out: Path
             missing[name] = str(exc)
             log.warning("could not write %s: %s", name, exc)
 
-    attempt("loss_curve", out / "loss_curve.png", lambda p: _loss_curve_png(rows, p))
+    attempt("loss_curve", out / "loss_curve.png", lambda p: loss_curve_png(rows, p))
     if best is not None and best.trajectory:
         traj = best.trajectory
         attempt("trajectory", out / "trajectory.png", lambda p: _trajectory_png(traj, p))

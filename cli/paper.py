@@ -1,0 +1,247 @@
+"""``samara study paper EXPERIMENT``: one of the paper's experiments, run and evaluated.
+
+The design task of ``examples/paper/EXPERIMENT.yaml`` runs through the job machinery,
+embedded (a SQLite store in ``--out``, the coordinator and the inline executor) or, with
+``--api``, on a pool; then the paper's evaluation protocol flies the start, every base and
+the optimised design under the same fresh α (``services.paper``). Started again on the same
+``--out`` after a kill, it continues from what its store (or, on a pool, ``pool.json``) holds.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+from types import SimpleNamespace
+from typing import Any
+
+import typer
+
+from cli.apps import study_app
+from cli.output import command_errors, emit, settings
+from shared.errors import Conflict, InvalidInput
+from shared.schemas import FINAL_SAMPLE_STATUSES, FINAL_TASK_STATUSES, SampleSpec, TaskSpec
+
+POOL_STATE = "pool.json"
+"""What a study on a pool remembers in its folder: the task's id and the re-flights' ids."""
+
+POOL_POLL_S = 5.0
+"""How often a study on a pool asks how its task and re-flights stand."""
+
+
+class PoolStudy:
+    """A study's jobs on a samara server: the task submitted to it, the re-flights as
+    one-off simulations, every id kept in ``pool.json`` so that a restart finds them."""
+
+    def __init__(self, api: str, token: str, out: Path, poll_s: float = POOL_POLL_S) -> None:
+        self.base = f"{api.rstrip('/')}/api/v1"
+        self.token = token
+        self.path = out / POOL_STATE
+        self.poll_s = poll_s
+        self.state: dict[str, Any] = (
+            json.loads(self.path.read_text()) if self.path.is_file() else {"simulations": {}}
+        )
+
+    def _http(self, method: str, route: str, body: Any = None) -> Any:
+        from cli.service import _http
+
+        return _http(method, f"{self.base}{route}", self.token, body)
+
+    def _save(self) -> None:
+        self.path.write_text(json.dumps(self.state, indent=1))
+
+    def run_task(self, spec: TaskSpec) -> Any:
+        from services.paper import HistoryPoint, TaskOutcome
+        from shared.schemas import ShapeWeights
+
+        wanted = spec.model_dump(mode="json")
+        task_id = self.state.get("task_id")
+        if task_id is None:
+            task_id = self._http("POST", "/tasks", wanted)["task_id"]
+            self.state.update(task_id=task_id, spec=wanted)
+            self._save()
+        elif self.state.get("spec") != wanted:
+            raise Conflict(
+                "the study folder follows a pool task of another spec: give another --out"
+            )
+        seen = -1
+        while True:
+            row = self._http("GET", f"/tasks/{task_id}")
+            if row["iteration"] != seen:
+                seen = row["iteration"]
+                typer.echo(
+                    f"task {task_id[:8]}: {row['status']}, iteration {seen}/{row['iterations']}, "
+                    f"best {row['best_loss']}",
+                    err=True,
+                )
+            if row["status"] in FINAL_TASK_STATUSES:
+                break
+            time.sleep(self.poll_s)
+        history = []
+        for point in self._http("GET", f"/tasks/{task_id}/history")["iterations"]:
+            history.append(HistoryPoint(point["iteration"], "center", point["center_loss"]))
+            history += [HistoryPoint(point["iteration"], "probe", x) for x in point["probe_losses"]]
+        weights = row.get("best_weights")
+        return TaskOutcome(
+            task_id=task_id,
+            status=row["status"],
+            iterations=row["iteration"],
+            best_weights=ShapeWeights.model_validate(weights) if weights else None,
+            best_loss=row["best_loss"],
+            error=row["error"],
+            samples=dict(row.get("samples") or {}),
+            history=history,
+        )
+
+    def fly(self, specs: list[SampleSpec]) -> dict[str, Any]:
+        from services.paper import Flight
+
+        sims: dict[str, str] = self.state.setdefault("simulations", {})
+        for x in specs:
+            if x.sample_id not in sims:
+                body = {
+                    "library": x.library,
+                    "weights": x.weights.model_dump(mode="json"),
+                    "alpha": x.alpha.model_dump(mode="json"),
+                    "simulation": x.simulation.model_dump(mode="json"),
+                    "loss": x.loss.model_dump(mode="json"),
+                }
+                sims[x.sample_id] = self._http("POST", "/simulations", body)["id"]
+                self._save()
+        out: dict[str, Any] = {}
+        while True:
+            for x in specs:
+                if x.sample_id in out:
+                    continue
+                row = self._http("GET", f"/simulations/{sims[x.sample_id]}")
+                if row["status"] in FINAL_SAMPLE_STATUSES:
+                    trajectory = None
+                    if row["status"] == "done":
+                        route = f"/simulations/{sims[x.sample_id]}/trajectory"
+                        trajectory = self._http("GET", route)["trajectory"]
+                    out[x.sample_id] = Flight(row["status"], row["loss"], row["error"], trajectory)
+            if len(out) == len(specs):
+                return out
+            typer.echo(f"re-flights: {len(out)}/{len(specs)} final", err=True)
+            time.sleep(self.poll_s)
+
+    def shape(self, library: str, weights: Any) -> Any:
+        import numpy as np
+
+        body = {"library": library, "weights": weights.model_dump(mode="json")}
+        mesh = self._http("POST", "/shapes/preview", body)
+        return SimpleNamespace(vertices=np.array(mesh["vertices"]), faces=np.array(mesh["faces"]))
+
+    def close(self) -> None:
+        pass
+
+
+def _runner_for(config: Any) -> Any:
+    # The studies' JobRunner, on the study's own store.
+    from cli.study import JobRunner
+
+    return lambda store: JobRunner(config, store=store)
+
+
+def _human(report: dict[str, Any]) -> str:
+    from services.paper import evaluation_table
+
+    lines = [
+        f"task {report['task_id']}: {report['status']} after {report['iterations']} iterations, "
+        f"{report['samples']} samples",
+        evaluation_table(report),
+        f"files in {report['out']}:",
+    ]
+    lines += [f"  {name}: {path}" for name, path in report["files"].items()]
+    lines += [f"  (no {name}: {why})" for name, why in report["missing"].items()]
+    return "\n".join(lines)
+
+
+@study_app.command("paper")
+def study_paper(
+    experiment: str = typer.Argument(
+        ..., help="descent, spin, distance, boomerang or fabrication (paper Sec. 9.1–9.5)"
+    ),
+    mode: str | None = typer.Option(
+        None, "--mode", help="weight mode: barycentric or arbitrary [default: the task file's]"
+    ),
+    out: Path | None = typer.Option(
+        None, "--out", help="the study's folder: store, figures, report [default: out/paper-NAME]"
+    ),
+    budget: int | None = typer.Option(
+        None, "--budget", help="optimiser iterations [default: the task file's]"
+    ),
+    reflights: int = typer.Option(12, "--reflights", help="fresh α per design in the evaluation"),
+    task_file: Path | None = typer.Option(
+        None, "--task", help="a task file instead of examples/paper/EXPERIMENT.yaml"
+    ),
+    api: str | None = typer.Option(None, "--api", help="a samara server: run on its pool"),
+    token: str | None = typer.Option(None, "--token", envvar="SAMARA_TOKEN", help="API token"),
+    as_json: bool = typer.Option(False, "--json", help="print one JSON object"),
+) -> None:
+    """Run one of the paper's experiments and re-fly its designs under fresh α."""
+    with command_errors():
+        from services.paper import (
+            EmbeddedStudy,
+            evaluation_table,
+            get_experiment,
+            run_study,
+            study_lock,
+            study_task,
+            write_figures,
+        )
+
+        started = time.perf_counter()
+        chosen = get_experiment(experiment)
+        spec = study_task(chosen, task_file, mode=mode, budget=budget)
+        if reflights < 1:
+            raise InvalidInput(f"--reflights must be at least 1, not {reflights}")
+        if api is not None and not token:
+            raise InvalidInput("--api needs --token (or SAMARA_TOKEN)")
+        folder = out if out is not None else Path("out") / f"paper-{chosen.name}"
+        cfg = settings()
+        with study_lock(folder):
+
+            def on_iteration(row: Any) -> None:
+                typer.echo(
+                    f"{chosen.name}: iteration {row.iteration}/{row.iterations}, "
+                    f"best {row.best_loss}",
+                    err=True,
+                )
+
+            backend: Any = (
+                PoolStudy(api, str(token), folder)
+                if api is not None
+                else EmbeddedStudy(cfg, folder, _runner_for(cfg), on_iteration)
+            )
+            try:
+                report, outcome, designs, flights = run_study(
+                    chosen,
+                    spec,
+                    backend,
+                    reflights=reflights,
+                    progress=lambda text: typer.echo(text, err=True),
+                )
+                files, missing = write_figures(
+                    spec,
+                    report,
+                    outcome.history,
+                    flights,
+                    designs,
+                    lambda w: backend.shape(spec.library, w),
+                    folder,
+                )
+            finally:
+                backend.close()
+            report["machinery"] = (
+                f"pool at {api}" if api is not None else "embedded: SQLite store, inline executor"
+            )
+            report["out"] = str(folder)
+            (folder / "reevaluation.txt").write_text(evaluation_table(report) + "\n")
+            files["table"] = str(folder / "reevaluation.txt")
+            report["files"], report["missing"] = files, missing
+            report["wall_seconds"] = time.perf_counter() - started
+            (folder / "study.json").write_text(json.dumps(report, indent=2))
+        emit(report, as_json, _human(report))
+        if outcome.status != "done":
+            raise typer.Exit(1)

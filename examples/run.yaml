@@ -1,0 +1,21 @@
+# `make run`: design a seed that spins (paper Sec. 9.2's task: loss −|ω_z| at the end of the
+# flight) from natural single-winged samaras of ../shared/seeds/natural5000: seed70
+# (Securidaca inappendiculata), seed90 (Loeseneriella yunnanensis) and seed130 (Ventilago
+# leiocarpa). Arbitrary weights started at the uniform blend, ZeroGrads-expectation with the
+# paper's σ schedule, each release with its Euler angles uniform in ±0.005 rad.
+# The default flight configuration (41³ cells of 5 mm, dt = 0.1 ms, 0.5 g, 30 % in the nut)
+# shortened to STEPS steps, and a small budget, so that the design and its evaluation
+# (`samara study paper`: every design re-flown under fresh α) fit in 10 minutes on 2 cores.
+name: run
+kind: spin
+library: natural5000
+bases: [seed70, seed90, seed130]
+mode: arbitrary
+simulation:
+  steps: STEPS
+optimizer:
+  kind: zerograds
+  iterations: ITERATIONS
+  probes: PROBES
+  sigma: 0.15
+  sigma_decay: 0.99

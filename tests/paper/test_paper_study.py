@@ -1,0 +1,299 @@
+"""``samara study paper``: the experiments' task files, the evaluation protocol, bad input,
+a tiny study end to end, and a study killed with SIGKILL and started again."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from services.paper import (
+    EXPERIMENTS,
+    PAPER_TASKS,
+    Design,
+    Flight,
+    evaluation,
+    get_experiment,
+    reflight_alphas,
+    reflight_id,
+    reflight_specs,
+    study_designs,
+    study_task,
+)
+from shared.errors import InvalidInput, UnknownKey
+from shared.optim.batch import spec_fingerprint
+from shared.optim.space import WeightSpace
+from shared.schemas import ShapeWeights, TaskSpec, WeightMode
+from shared.shapes.library import BUILTIN_DIR
+
+REPO = Path(__file__).resolve().parents[2]
+
+needs_builtin = pytest.mark.skipif(
+    not (BUILTIN_DIR / "momenta.npz").exists(), reason="the built-in library is not built yet"
+)
+
+TINY_TASK = """\
+name: tiny-paper-spin
+kind: spin
+library: builtin
+bases: [single_wing, ribbon]
+mode: arbitrary
+weight_sum_max: 3
+initial_weights: {single_wing: 1, ribbon: 0}
+simulation: {grid: 16, dx: 0.015, cells_per_unit: 1.0, steps: 40, record_every: 10}
+optimizer: {kind: zerograds, iterations: ITERATIONS, probes: 1, surrogate_steps: 10}
+"""
+
+
+def _tiny(tmp_path: Path, iterations: int = 2) -> Path:
+    path = tmp_path / "tiny.yaml"
+    path.write_text(TINY_TASK.replace("ITERATIONS", str(iterations)))
+    return path
+
+
+def _cli(*args: str) -> object:
+    from cli import _assemble
+    from cli.apps import app
+
+    _assemble()
+    return CliRunner().invoke(app, ["study", "paper", *args])
+
+
+# -- task files and the weight-sum cap ------------------------------------------------------
+
+
+@pytest.mark.parametrize("name", list(EXPERIMENTS))
+def test_every_experiment_has_its_task_file(name: str) -> None:
+    experiment = get_experiment(name)
+    spec = study_task(experiment)
+    assert spec.kind == experiment.kind
+    assert (PAPER_TASKS / f"{name}.yaml").is_file()
+    # the start lies in the task's weight space
+    space = WeightSpace(spec.bases, spec.mode, spec.weight_sum_max)
+    assert space.contains(space.start(spec.initial_weights))
+
+
+def test_paper_caps_of_the_weight_sum() -> None:
+    caps = {n: study_task(get_experiment(n)).weight_sum_max for n in EXPERIMENTS}
+    assert caps == {"descent": 2, "spin": 2, "distance": 3, "boomerang": 4, "fabrication": 3}
+
+
+def test_study_task_overrides_and_refusals() -> None:
+    spin = get_experiment("spin")
+    assert study_task(spin, budget=3).optimizer.iterations == 3
+    assert study_task(spin, mode="arbitrary").mode is WeightMode.arbitrary
+    boomerang = study_task(get_experiment("boomerang"), mode="barycentric")
+    assert boomerang.mode is WeightMode.barycentric and boomerang.weight_sum_max == 2
+    with pytest.raises(InvalidInput, match="--budget must be at least 1"):
+        study_task(spin, budget=0)
+    with pytest.raises(InvalidInput, match="--mode must be"):
+        study_task(spin, mode="convex")
+    with pytest.raises(UnknownKey, match="known experiments: descent, spin"):
+        get_experiment("glide")
+    with pytest.raises(InvalidInput, match="needs kind 'spin'"):
+        study_task(spin, REPO / "examples" / "descent-quick.yaml")
+
+
+def test_weight_sum_cap_is_per_task() -> None:
+    with pytest.raises(ValueError, match="sum to at most 2"):
+        ShapeWeights(weights={"a": 1.0, "b": 1.0, "c": 0.5})
+    wide = ShapeWeights(weights={"a": 1.0, "b": 1.0, "c": 0.5}, sum_max=3)
+    assert wide.model_dump()["sum_max"] == 3
+    # at the default the field is left out of dumps: stored weights read as before
+    assert "sum_max" not in ShapeWeights(weights={"a": 1.0}).model_dump(mode="json")
+    space = WeightSpace(["a", "b", "c", "d"], WeightMode.arbitrary, 3.0)
+    x = space.project(np.array([1.0, 1.0, 1.0, 1.0]))
+    assert abs(x.sum() - 3.0) < 1e-9 and space.weights(x).sum_max == 3
+    assert not WeightSpace(["a", "b", "c", "d"], WeightMode.arbitrary).contains(x)
+    rng = np.random.default_rng(0)
+    points = space.sample_uniform(rng, 200)
+    assert points.sum(axis=1).max() <= 3 + 1e-9 and points.sum(axis=1).max() > 2
+    base = {"kind": "spin", "bases": ["a", "b"], "mode": "arbitrary"}
+    # the default cap leaves the fingerprint of stored optimiser states as it was
+    assert spec_fingerprint(TaskSpec.model_validate(base)) == spec_fingerprint(
+        TaskSpec.model_validate({**base, "weight_sum_max": 2})
+    )
+    assert spec_fingerprint(TaskSpec.model_validate(base)) != spec_fingerprint(
+        TaskSpec.model_validate({**base, "weight_sum_max": 3})
+    )
+    with pytest.raises(ValueError, match="arbitrary mode only"):
+        TaskSpec.model_validate({**base, "mode": "barycentric", "weight_sum_max": 3})
+    three = {**base, "bases": ["a", "b", "c"], "initial_weights": {"a": 1, "b": 1, "c": 0.5}}
+    with pytest.raises(ValueError, match="sum to at most 2"):
+        TaskSpec.model_validate(three)
+    assert TaskSpec.model_validate({**three, "weight_sum_max": 3}).initial_weights
+
+
+# -- the evaluation protocol ----------------------------------------------------------------
+
+
+def test_reflights_are_seeded_apart_from_the_optimiser() -> None:
+    spec = study_task(get_experiment("spin"))
+    alphas = reflight_alphas(spec, 12)
+    assert len(alphas) == 12 and len(set(alphas)) == 12
+    assert reflight_alphas(spec, 12) == alphas  # seeded
+    assert all(abs(a) <= 0.005 for alpha in alphas for a in alpha.euler)
+    # the optimiser's first draws come from PCG64(seed) alone; the re-flights' do not
+    from shared.tasks import alpha_for, sample_alpha
+
+    rng = np.random.Generator(np.random.PCG64(spec.optimizer.seed))
+    optimiser = [sample_alpha(alpha_for(spec), rng) for _ in range(12)]
+    assert not set(optimiser) & set(alphas)
+    # a fixed launch is flown once: every re-flight would be the same flight
+    assert len(reflight_alphas(study_task(get_experiment("boomerang")), 12)) == 1
+    with pytest.raises(InvalidInput, match="--reflights"):
+        reflight_alphas(spec, 0)
+
+
+def test_designs_share_flights_and_alphas() -> None:
+    spec = study_task(get_experiment("spin"))
+    optimised = ShapeWeights(weights={"seed30": 0.7, "seed40": 0.3}, mode="barycentric")
+    designs = study_designs(spec, optimised)
+    assert [d.label for d in designs] == ["start", *[f"base:{b}" for b in spec.bases], "optimised"]
+    alphas = reflight_alphas(spec, 3)
+    specs = reflight_specs(spec, designs, alphas)
+    # the start is seed30 alone: it shares the base's flights
+    assert len(specs) == (len(spec.bases) + 1) * 3
+    assert designs[0].key == designs[4].key
+    by_design: dict[str, list[object]] = {}
+    for x in specs:
+        by_design.setdefault(x.sample_id.rsplit("-", 1)[0], []).append(x.alpha)
+    assert all(a == alphas for a in by_design.values())  # the same α for every design
+
+
+def test_evaluation_picks_the_best_base_by_its_mean() -> None:
+    w = ShapeWeights
+    designs = [
+        Design("start", w(weights={"a": 1.0}, mode="barycentric")),
+        Design("base:a", w(weights={"a": 1.0}, mode="barycentric")),
+        Design("base:b", w(weights={"b": 1.0}, mode="barycentric")),
+        Design("optimised", w(weights={"a": 0.5, "b": 0.5}, mode="barycentric")),
+    ]
+    alphas = [None, None]  # only their number matters here
+    losses = {"base:a": [-1.0, -3.0], "base:b": [-2.5, -2.5], "optimised": [-3.0, None]}
+    flights = {}
+    for d in designs[1:]:
+        for j, loss in enumerate(losses[d.label]):
+            status = "done" if loss is not None else "diverged"
+            flights[reflight_id(d, j)] = Flight(status=status, loss=loss)
+    ev = evaluation(designs, alphas, flights)  # type: ignore[arg-type]
+    assert ev["best_base"] == "b" and ev["best_base_loss"] == -2.5
+    assert ev["start_loss"] == -2.0 and ev["spread"]["start"] == 1.0
+    assert ev["optimised_loss"] == -3.0 and ev["designs"]["optimised"]["done"] == 1
+    assert ev["relative_change"] == pytest.approx(-0.2)
+
+
+# -- the command ----------------------------------------------------------------------------
+
+
+def test_bad_input_exits_2_with_a_message(tmp_path: Path) -> None:
+    out = str(tmp_path / "study")
+    for args, message in (
+        (["glide"], "unknown experiment 'glide'"),
+        (["spin", "--budget", "0"], "--budget must be at least 1 iteration, not 0"),
+        (["spin", "--reflights", "0"], "--reflights must be at least 1"),
+        (["spin", "--mode", "convex"], "--mode must be barycentric or arbitrary"),
+        (["spin", "--api", "http://127.0.0.1:9"], "--api needs --token"),
+        (["spin", "--api", "http://127.0.0.1:9", "--token", "t"], "cannot reach"),
+    ):
+        result = _cli(*args, "--out", out, "--json")
+        assert result.exit_code == 2, (args, result.output)  # type: ignore[attr-defined]
+        assert message in result.stderr and result.stdout == ""  # type: ignore[attr-defined]
+
+
+KEYS = {
+    "start_loss",
+    "best_base",
+    "best_base_loss",
+    "optimised_loss",
+    "spread",
+    "samples",
+    "wall_seconds",
+}
+
+
+@needs_builtin
+@pytest.mark.slow
+def test_tiny_study_end_to_end(tmp_path: Path) -> None:
+    out = tmp_path / "study"
+    args = ("--task", str(_tiny(tmp_path)), "--reflights", "2", "--out", str(out), "--json")
+    result = _cli("spin", *args)
+    assert result.exit_code == 0, result.output  # type: ignore[attr-defined]
+    report = json.loads(result.stdout)  # type: ignore[attr-defined]
+    assert set(report) >= KEYS
+    assert report["samples"] == 4 and report["reflights"] == 2
+    assert report["best_base"] in ("single_wing", "ribbon")
+    designs = report["evaluation"]["designs"]
+    assert report["best_base_loss"] == min(designs[f"base:{b}"]["mean"] for b in report["bases"])
+    assert set(report["spread"]) == {"start", "best_base", "optimised"}
+    for name in ("loss_curve", "radar", "shapes", "trajectories", "table"):
+        assert Path(report["files"][name]).is_file(), name
+    assert json.loads((out / "study.json").read_text())["task_id"] == report["task_id"]
+    # a second start on the finished study flies nothing again and reports the same table
+    again = json.loads(_cli("spin", *args).stdout)  # type: ignore[attr-defined]
+    assert again["task_id"] == report["task_id"] and again["evaluation"] == report["evaluation"]
+
+
+def _rows(db: Path) -> dict[str, tuple[str, float | None]]:
+    with sqlite3.connect(db) as con:
+        return {
+            r[0]: (r[1], r[2]) for r in con.execute("SELECT id, status, finished_at FROM samples")
+        }
+
+
+@needs_builtin
+@pytest.mark.slow
+def test_study_killed_with_sigkill_continues_from_its_store(tmp_path: Path) -> None:
+    out = tmp_path / "study"
+    command = [
+        sys.executable,
+        "-m",
+        "cli",
+        "study",
+        "paper",
+        "spin",
+        "--task",
+        str(_tiny(tmp_path, iterations=3)),
+        "--reflights",
+        "2",
+        "--out",
+        str(out),
+        "--json",
+    ]
+    env = {**os.environ, "PYTHONPATH": str(REPO)}
+    first = subprocess.Popen(command, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    db = out / "study.db"
+    deadline = time.monotonic() + 300
+    done_before: dict[str, float | None] = {}
+    while time.monotonic() < deadline and first.poll() is None:
+        try:
+            rows = _rows(db)
+        except sqlite3.Error:  # not created or mid-migration yet
+            rows = {}
+        done_before = {k: t for k, (status, t) in rows.items() if status == "done"}
+        if len(done_before) >= 2:
+            break
+        time.sleep(0.1)
+    assert first.poll() is None, "the study ended before it could be killed"
+    first.send_signal(signal.SIGKILL)
+    first.wait()
+    done_before = {k: t for k, (status, t) in _rows(db).items() if status == "done"}
+    assert done_before
+    second = subprocess.run(command, env=env, capture_output=True, text=True, timeout=600)
+    assert second.returncode == 0, second.stderr
+    report = json.loads(second.stdout)
+    assert set(report) >= KEYS and report["samples"] == 6  # 3 iterations × (centre + probe)
+    with sqlite3.connect(db) as con:
+        assert con.execute("SELECT count(*) FROM tasks").fetchone()[0] == 1
+    after = _rows(db)
+    # the samples done before the kill were not flown again
+    assert all(after[k] == ("done", t) for k, t in done_before.items())
