@@ -16,12 +16,16 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet -e '.[dev]'
 	touch $(STAMP)
 
-# The main job: a quick spin design task (paper Sec. 9.2 on the built-in library, coarse
-# grid), embedded (SQLite + inline executor); its pictures and summary land in $(RUN_OUT).
-RUN_OUT ?= out/spin-quick
+# The main job: design a spinning seed from natural single-winged samaras (the built-in
+# library's where ../shared/seeds is absent) on the default 41³ flight, shortened to 0.2 s,
+# embedded (SQLite + inline executor), then re-fly the start, each base and the optimised
+# design under RUN_REFLIGHTS fresh α: the table is printed and lands, with the figures, in
+# $(RUN_OUT). Started again it finds its finished study there; `rm -rf $(RUN_OUT)` starts over.
+RUN_OUT ?= out/run
+RUN_REFLIGHTS ?= 8
+RUN_TASK ?= $(if $(wildcard ../shared/seeds/natural5000/momenta.npz),examples/run.yaml,examples/run-builtin.yaml)
 run: install
-	$(BIN)/samara run examples/spin-quick.yaml --out $(RUN_OUT)
-	@echo "results in $(RUN_OUT)/"
+	$(BIN)/samara study paper spin --task $(RUN_TASK) --reflights $(RUN_REFLIGHTS) --out $(RUN_OUT)
 
 # Blend natural seeds (built-in ones where ../shared is absent): mesh, render, quality report.
 demo: install

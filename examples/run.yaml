@@ -4,18 +4,20 @@
 # leiocarpa). Arbitrary weights started at the uniform blend, ZeroGrads-expectation with the
 # paper's σ schedule, each release with its Euler angles uniform in ±0.005 rad.
 # The default flight configuration (41³ cells of 5 mm, dt = 0.1 ms, 0.5 g, 30 % in the nut)
-# shortened to STEPS steps, and a small budget, so that the design and its evaluation
-# (`samara study paper`: every design re-flown under fresh α) fit in 10 minutes on 2 cores.
+# shortened to 2000 steps (0.2 s of flight), and a small budget (5 iterations of the
+# centre and three probes), so that the design and its evaluation
+# (`samara study paper`: every design re-flown under 8 fresh α, `make run`'s
+# --reflights) fit in 10 minutes on 2 cores.
 name: run
 kind: spin
 library: natural5000
 bases: [seed70, seed90, seed130]
 mode: arbitrary
 simulation:
-  steps: STEPS
+  steps: 2000
 optimizer:
   kind: zerograds
-  iterations: ITERATIONS
-  probes: PROBES
+  iterations: 5
+  probes: 3
   sigma: 0.15
   sigma_decay: 0.99

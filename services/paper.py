@@ -29,7 +29,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from shared.errors import Conflict, InvalidInput, SamaraError, UnknownKey
+from shared.errors import Conflict, InvalidInput, UnknownKey
 from shared.schemas import (
     FINAL_SAMPLE_STATUSES,
     InitialCondition,
@@ -286,7 +286,8 @@ def evaluation_table(report: dict[str, Any]) -> str:
     change = ev["relative_change"]
     if change is not None:
         lines.append(
-            f"optimised vs best base ({ev['best_base']}): {100 * change:+.1f} % change of the mean"
+            f"optimised vs best base ({ev['best_base']}): {100 * change:+.1f} % change of the "
+            "mean loss (negative: better)"
         )
     return "\n".join(lines)
 
@@ -397,19 +398,12 @@ def write_figures(
     out: Path,
 ) -> tuple[dict[str, str], dict[str, str]]:
     """The study's PNGs in ``out``: written files and, for each that could not be, why."""
-    from services.report import loss_curve_png
+    from services.report import Artefacts, loss_curve_png
 
-    files: dict[str, str] = {}
-    missing: dict[str, str] = {}
+    artefacts = Artefacts()
 
     def attempt(name: str, make: Callable[[Path], None]) -> None:
-        path = out / f"{name}.png"
-        try:
-            make(path)
-            files[name] = str(path)
-        except (SamaraError, ImportError, OSError, ValueError) as exc:
-            missing[name] = str(exc)
-            log.warning("could not write %s: %s", name, exc)
+        artefacts.attempt(name, out / f"{name}.png", make)
 
     ev = report["evaluation"]
     shown = [d for d in designs if d.label in ("start", f"base:{ev['best_base']}", "optimised")]
@@ -429,7 +423,7 @@ def write_figures(
         for d in shown
     ]
     attempt("trajectories", lambda p: trajectories_png(curves, p))
-    return files, missing
+    return artefacts.files, artefacts.missing
 
 
 # -- running a study --------------------------------------------------------------------

@@ -6,6 +6,7 @@ import json
 import logging
 import re
 from collections import Counter
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -34,6 +35,23 @@ def no_loss_reasons(rows: list[Any]) -> list[dict[str, Any]]:
     return [
         {"samples": count, "error": first[kind]} for kind, count in kinds.most_common(REASONS_SHOWN)
     ]
+
+
+class Artefacts:
+    """The files a report writes and, for each that could not be made, why."""
+
+    def __init__(self) -> None:
+        self.files: dict[str, str] = {}
+        self.missing: dict[str, str] = {}
+
+    def attempt(self, name: str, path: Path, make: Callable[[Path], Any]) -> None:
+        """Make ``path``; a failure (e.g. no shapes stack) is recorded, not raised."""
+        try:
+            make(path)
+            self.files[name] = str(path)
+        except (SamaraError, ImportError, OSError, ValueError) as exc:
+            self.missing[name] = str(exc)
+            log.warning("could not write %s: %s", name, exc)
 
 
 def loss_curve_png(rows: list[Any], path: Path) -> None:
@@ -99,17 +117,8 @@ def write_run_folder(store: Store, shapes: ShapeService, task_id: str, out: Path
         row = tasks.get_task(s, task_id)
         rows = samples.task_samples(s, task_id)
         best = samples.get_sample(s, row.best_sample_id) if row.best_sample_id else None
-    files: dict[str, str] = {}
-    missing: dict[str, str] = {}
-
-    def attempt(name: str, path: Path, make: Any) -> None:
-        try:
-            make(path)
-            files[name] = str(path)
-        except (SamaraError, ImportError, OSError, ValueError) as exc:
-            missing[name] = str(exc)
-            log.warning("could not write %s: %s", name, exc)
-
+    artefacts = Artefacts()
+    files, missing, attempt = artefacts.files, artefacts.missing, artefacts.attempt
     attempt("loss_curve", out / "loss_curve.png", lambda p: loss_curve_png(rows, p))
     if best is not None and best.trajectory:
         traj = best.trajectory

@@ -50,6 +50,14 @@ def _finite(x: float) -> float:
 Finite = Annotated[float, AfterValidator(_finite)]
 Vec3 = tuple[Finite, Finite, Finite]
 
+WeightSumCap = Annotated[
+    Finite,
+    # Left out of dumps at the default, so that stored and sent weights and specs read as
+    # before (and the optimiser state's fingerprint stays).
+    Field(gt=0, le=WEIGHT_SUM_CEILING, exclude_if=_at_default_sum),
+]
+"""The cap of an arbitrary weight sum."""
+
 
 class Contract(BaseModel):
     """Base of every contract: unknown fields are refused, values are frozen."""
@@ -69,13 +77,8 @@ class ShapeWeights(Contract):
 
     weights: dict[str, Finite] = Field(min_length=1, description="seed key -> weight")
     mode: WeightMode = WeightMode.arbitrary
-    sum_max: Finite = Field(
-        ARBITRARY_WEIGHT_SUM_MAX,
-        gt=0,
-        le=WEIGHT_SUM_CEILING,
-        # Left out of dumps at the default, so that stored and sent weights read as before.
-        exclude_if=_at_default_sum,
-        description="arbitrary mode: the cap of the weights' sum",
+    sum_max: WeightSumCap = Field(
+        ARBITRARY_WEIGHT_SUM_MAX, description="arbitrary mode: the cap of the weights' sum"
     )
 
     @model_validator(mode="after")
@@ -320,11 +323,8 @@ class TaskSpec(Contract):
     library: LibraryName = "builtin"
     bases: list[str] = Field(min_length=1, max_length=64)
     mode: WeightMode = WeightMode.barycentric
-    weight_sum_max: Finite = Field(
+    weight_sum_max: WeightSumCap = Field(
         ARBITRARY_WEIGHT_SUM_MAX,
-        gt=0,
-        le=WEIGHT_SUM_CEILING,
-        exclude_if=_at_default_sum,
         description="arbitrary mode: the cap of the weights' sum (the paper's 2 by default)",
     )
     initial_weights: dict[str, Finite] | None = None

@@ -82,6 +82,13 @@ def test_every_experiment_has_its_task_file(name: str) -> None:
     assert space.contains(space.start(spec.initial_weights))
 
 
+@pytest.mark.parametrize("name", ["run.yaml", "run-builtin.yaml"])
+def test_make_run_task_files_are_spin_studies(name: str) -> None:
+    spec = study_task(get_experiment("spin"), REPO / "examples" / name)
+    assert spec.simulation is not None and spec.simulation.grid == 41  # the default lattice
+    assert spec.simulation.dx == 0.005 and spec.simulation.dt == 1e-4
+
+
 def test_paper_caps_of_the_weight_sum() -> None:
     caps = {n: study_task(get_experiment(n)).weight_sum_max for n in EXPERIMENTS}
     assert caps == {"descent": 2, "spin": 2, "distance": 3, "boomerang": 4, "fabrication": 3}
