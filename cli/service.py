@@ -168,7 +168,7 @@ def worker_command(
         run_pool(cfg, options, processes=n)
 
 
-def _http(method: str, url: str, token: str | None, body: Any = None) -> Any:
+def api_request(method: str, url: str, token: str | None, body: Any = None) -> Any:
     import httpx
 
     headers = {"Authorization": f"Bearer {token}"} if token else {}
@@ -200,7 +200,7 @@ def submit_command(
     """Submit a task to a samara server."""
     with command_errors():
         data = load_task_data(task_file)
-        answer = _http("POST", f"{api.rstrip('/')}/api/v1/tasks", token, data)
+        answer = api_request("POST", f"{api.rstrip('/')}/api/v1/tasks", token, data)
         emit({"task_id": answer["task_id"], "status": answer["status"]}, as_json)
 
 
@@ -215,7 +215,7 @@ def status_command(
     with command_errors():
         if api is not None:
             base = f"{api.rstrip('/')}/api/v1/tasks"
-            answer = _http("GET", f"{base}/{task_id}" if task_id else base, token)
+            answer = api_request("GET", f"{base}/{task_id}" if task_id else base, token)
         else:
             answer = _local_status(task_id)
         if task_id is None:

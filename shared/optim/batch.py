@@ -122,7 +122,7 @@ class BatchOptimizer(Optimizer):
         if not isinstance(spec.optimizer.options, self.options_model):
             raise InvalidInput(f"the options of a {self.name!r} optimiser are not its own")
         self.own = spec.optimizer.options
-        self.space = WeightSpace(spec.bases, spec.mode)
+        self.space = WeightSpace(spec.bases, spec.mode, spec.weight_sum_max)
         self.alpha_distribution = alpha_for(spec)
         self._fixed_alpha = (
             nominal_alpha(self.alpha_distribution) if self.options.deterministic else None
