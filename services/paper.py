@@ -29,7 +29,8 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from shared.errors import Conflict, InvalidInput, UnknownKey
+from shared.errors import Conflict, InvalidInput
+from shared.registry import lookup
 from shared.schemas import (
     FINAL_SAMPLE_STATUSES,
     InitialCondition,
@@ -81,11 +82,7 @@ EXPERIMENTS: dict[str, Experiment] = {
 
 def get_experiment(name: str) -> Experiment:
     """The experiment, or UnknownKey naming the known ones."""
-    try:
-        return EXPERIMENTS[name]
-    except KeyError:
-        known = ", ".join(EXPERIMENTS)
-        raise UnknownKey(f"unknown experiment {name!r}; known experiments: {known}") from None
+    return lookup(EXPERIMENTS, name, "experiment", "known experiments")
 
 
 def study_task(

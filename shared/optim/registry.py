@@ -4,12 +4,13 @@ from __future__ import annotations
 
 from typing import Any
 
-from shared.errors import InvalidInput, UnknownKey
+from shared.errors import InvalidInput
 from shared.optim.batch import BatchOptimizer
 from shared.optim.cmaes import CMAESOptimizer
 from shared.optim.random_search import RandomSearch
 from shared.optim.tpe import TPEOptimizer
 from shared.optim.zerograds import ZeroGradsOptimizer
+from shared.registry import lookup
 from shared.schemas import TaskSpec
 
 OPTIMIZERS: dict[str, type[BatchOptimizer]] = {
@@ -20,10 +21,7 @@ OPTIMIZERS: dict[str, type[BatchOptimizer]] = {
 
 def optimizer_class(kind: str) -> type[BatchOptimizer]:
     """The class of an optimiser kind, or :class:`UnknownKey` naming the known kinds."""
-    try:
-        return OPTIMIZERS[kind]
-    except KeyError:
-        raise UnknownKey(f"unknown optimiser {kind!r}; known: {', '.join(OPTIMIZERS)}") from None
+    return lookup(OPTIMIZERS, kind, "optimiser")
 
 
 def make_optimizer(spec: TaskSpec) -> BatchOptimizer:

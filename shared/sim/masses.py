@@ -23,6 +23,7 @@ from collections.abc import Callable
 import numpy as np
 
 from shared.errors import InvalidInput, InvalidMesh
+from shared.registry import lookup
 from shared.schemas import SimulationSpec
 from shared.shapes.mesh import TriangleMesh
 from shared.sim.rigid import NUT_RADIUS_CELLS, MassModel
@@ -91,12 +92,8 @@ MASS_MODELS: dict[str, Model] = {
 
 
 def get_mass_model(name: str) -> Model:
-    """The model called ``name``, or InvalidInput listing the known ones."""
-    try:
-        return MASS_MODELS[name]
-    except KeyError:
-        known = ", ".join(MASS_MODELS)
-        raise InvalidInput(f"unknown mass model {name!r}; known: {known}") from None
+    """The model called ``name``, or UnknownKey (an InvalidInput) listing the known ones."""
+    return lookup(MASS_MODELS, name, "mass model")
 
 
 def _scale(spec: SimulationSpec) -> float:

@@ -12,7 +12,8 @@ import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
-from shared.errors import InvalidInput, UnknownKey
+from shared.errors import InvalidInput
+from shared.registry import lookup
 from shared.schemas import AlphaDistribution, LossTerm, SimulationSpec, TaskKind
 from shared.sim.trajectory import Trajectory
 from shared.sim.units import LatticeUnits
@@ -157,7 +158,4 @@ TASKS: dict[str, DesignTask] = {
 
 def get_task(kind: str) -> DesignTask:
     """The task of this kind, or :class:`UnknownKey` naming the known kinds."""
-    try:
-        return TASKS[kind]
-    except KeyError:
-        raise UnknownKey(f"unknown task kind {kind!r}; known kinds: {', '.join(TASKS)}") from None
+    return lookup(TASKS, kind, "task kind", "known kinds")
