@@ -11,11 +11,12 @@ goes from coarse to fine in stages, each warm-started from the last, so that the
 stage sees the target's overall shape and the last its details.
 
 Given a library, the first stage starts from the nearest blend of its seeds
-(:func:`nearest_blend`) instead of zero momentum. On seed71 of the natural 5000-vertex
-library, withheld from it, that blend alone (six candidates, 15 iterations at 5 Ralston
-steps) lies at a mean distance of 3.7 % of the target's diagonal, after 20 CPU seconds;
-the stages of :data:`FROM_LIBRARY` then bring it to 0.94 % (105 iterations in all, 156
-CPU seconds).
+(:func:`nearest_blend`) instead of zero momentum. With ``control_points`` the momentum lives
+on a farthest-point sample of the template's vertices and the others ride the geodesic
+without any, at O(N·M) a step instead of O(N²) (:func:`shared.shapes.shooting.exp_map_torch_carrying`);
+the answer, zero off the sample, is an ordinary (N, 3) momentum. :data:`FROM_LIBRARY` brings
+seed71 of the natural 5000-vertex library, withheld from it, to 0.80 % of the diagonal in
+43 s on 2 cores (the dense fit: 1.17 % in 224 s on the same machine).
 
 Every part is deterministic (the native kernels fix their summation order, the face
 measure's gradient adds in index order, L-BFGS-B runs a fixed schedule): the same inputs
@@ -40,7 +41,7 @@ from shared.shapes.kernels import (
     stdout_to_stderr,
 )
 from shared.shapes.mesh import TriangleMesh
-from shared.shapes.shooting import DEFAULT_STEPS, exp_map, exp_map_torch
+from shared.shapes.shooting import DEFAULT_STEPS, exp_map, exp_map_torch, exp_map_torch_carrying
 from shared.shapes.varifold import VarifoldKernel, face_measure, inner, varifold_distance
 
 SMALL_PROBLEM_PAIRS = 4_000_000
@@ -83,13 +84,27 @@ class FitSettings:
     diagonal)."""
     blend_steps: int = 5
     """Ralston steps of the shots that rank and blend the library's seeds."""
+    control_points: int | None = None
+    """Template vertices that carry momentum (a farthest-point sample; None: all of them).
+    The others ride the geodesic without any, so a step costs O(N·M) instead of O(N²); the
+    answer is still an (N, 3) momentum, zero off the control points, which Exp* shoots to
+    the same shape. The kernel is wide (σ spans the template), so a few hundred points
+    carry the deformations of the natural seeds."""
 
 
-FROM_LIBRARY = FitSettings(widths=(0.1, 0.04, 0.015), iterations=(15, 15, 60), coarse_steps=5)
+FROM_LIBRARY = FitSettings(
+    widths=(0.1, 0.04, 0.015),
+    iterations=(15, 15, 60),
+    blend_candidates=10,
+    control_points=400,
+)
 """Stages after a library start: its blend already has the target's overall shape, so the
-coarsest widths are left out and the finest goes further. On seed71 withheld from the
-natural library: 0.94 % of the diagonal after 105 iterations, 85 s on 2 cores (156 CPU
-seconds); with 30 iterations in the last stage, 1.6 % (101 CPU seconds)."""
+coarsest widths are left out. 400 control points carry the momentum; every stage shoots
+with the full 20 steps (a momentum fitted on 5-step shots can land far from its 20-step
+shape, and the control points make the full steps affordable). Withheld from the natural
+library and fitted to their shots written by ``samara shape shoot``: seed71 0.80 %,
+seed33 0.78 %, seed12 0.21 %, seed92 0.18 % of the diagonal, 42–44 s each on 2 cores;
+seed120, whose species has no other seed in the library, ends at 13.5 %."""
 
 
 @dataclass(frozen=True)
@@ -197,9 +212,44 @@ class _Stage:
             self.progress(len(self.history), self.total, self.last)
 
 
+def control_point_indices(template: TriangleMesh, count: int) -> np.ndarray:
+    """(M,) sorted vertex indices: a farthest-point sample of ``count`` template vertices,
+    from the vertex nearest the centroid; all of them where ``count`` >= N. Deterministic."""
+    points = np.asarray(template.vertices, dtype=np.float64)
+    if count >= len(points):
+        return np.arange(len(points))
+    first = int(np.argmin(np.linalg.norm(points - points.mean(axis=0), axis=1)))
+    chosen = [first]
+    gap = np.linalg.norm(points - points[first], axis=1)
+    for _ in range(count - 1):
+        nxt = int(np.argmax(gap))
+        chosen.append(nxt)
+        gap = np.minimum(gap, np.linalg.norm(points - points[nxt], axis=1))
+    return np.array(sorted(chosen))
+
+
+def lump_momentum(template: TriangleMesh, control: np.ndarray, momentum: np.ndarray) -> np.ndarray:
+    """(M, 3) float64: each vertex's momentum added onto its nearest control point.
+
+    The field Σ_j K(x, q_j) p_j changes by less than the kernel varies across one control
+    point's cell, so the lumped momentum starts (nearly) the same geodesic.
+    """
+    from scipy.spatial import cKDTree
+
+    points = np.asarray(template.vertices)
+    owner = cKDTree(points[control]).query(points)[1]
+    out = np.zeros((len(control), 3))
+    np.add.at(out, owner, np.asarray(momentum, dtype=np.float64))
+    return out
+
+
 @dataclass(frozen=True)
 class _Problem:
-    """What every stage of one fit shares: the template and the target's measure, torch."""
+    """What every stage of one fit shares: the template and the target's measure, torch.
+
+    ``control`` (M,) are the vertices that carry momentum (p is (M, 3)); ``passive`` the rest,
+    carried along; ``order`` puts [control; passive] back in vertex order.
+    """
 
     q0: Any
     faces: Any
@@ -207,11 +257,53 @@ class _Problem:
     diagonal: float
     settings: FitSettings
     backend: KernelBackend
+    control: Any
+    passive: Any
+    order: Any
+
+    @property
+    def q_control(self) -> Any:
+        return self.q0.index_select(0, self.control)
+
+    def shoot(self, p: Any, steps: int) -> Any:
+        """All N vertices at t = 1 for momentum ``p`` on the control points; differentiable."""
+        import torch
+
+        if len(self.passive) == 0:
+            return exp_map_torch(
+                self.q0, p, sigma=self.settings.sigma, steps=steps, backend=self.backend
+            )
+        q1, x1 = exp_map_torch_carrying(
+            self.q_control,
+            p,
+            self.q0.index_select(0, self.passive),
+            sigma=self.settings.sigma,
+            steps=steps,
+            backend=self.backend,
+        )
+        return torch.cat([q1, x1]).index_select(0, self.order)
+
+    def shoot_numpy(self, p: np.ndarray, steps: int) -> np.ndarray:
+        """:meth:`shoot` without gradients, through the numpy integrator: (N, 3)."""
+        q0 = self.q0.detach().cpu().numpy()
+        control, passive = self.control.cpu().numpy(), self.passive.cpu().numpy()
+        shot = exp_map(
+            q0[control],
+            p,
+            sigma=self.settings.sigma,
+            steps=steps,
+            extra_points=q0[passive] if len(passive) else None,
+            backend=self.backend,
+        )
+        out = np.empty_like(q0)
+        out[control] = shot.points
+        if shot.extra_points is not None:
+            out[passive] = shot.extra_points
+        return out
 
     def data_term(self, p: Any, kernel: VarifoldKernel, t_self: Any, steps: int) -> Any:
         """e(Exp*_p(S), T) / ⟨T, T⟩ shot with ``steps`` Ralston steps; differentiable."""
-        q1 = exp_map_torch(self.q0, p, sigma=self.settings.sigma, steps=steps, backend=self.backend)
-        measure = face_measure(q1, self.faces)
+        measure = face_measure(self.shoot(p, steps), self.faces)
         return varifold_distance(measure, self.target, kernel, t_self) / t_self
 
     def kernel(self, width: float) -> tuple[VarifoldKernel, Any]:
@@ -268,13 +360,7 @@ def nearest_blend(
     scores = []
     for key in sorted(library):
         try:
-            shot = exp_map(
-                template.vertices,
-                library[key],
-                sigma=settings.sigma,
-                steps=settings.blend_steps,
-                backend=problem.backend,
-            ).points
+            shot = problem.shoot_numpy(library[key], settings.blend_steps)
         except InvalidInput:  # blew up at this step count: not a candidate
             continue
         there = float(np.mean(goal.query(shot)[0]))
@@ -318,6 +404,10 @@ def _fit(
     start = time.perf_counter()
     real = getattr(torch, settings.dtype)
     faces = torch.as_tensor(template.faces, device=device)
+    n = template.n_vertices
+    control = control_point_indices(template, settings.control_points or n)
+    passive = np.setdiff1d(np.arange(n), control)
+    order = np.argsort(np.concatenate([control, passive]))
     problem = _Problem(
         q0=torch.as_tensor(np.asarray(template.vertices), dtype=real, device=device),
         faces=faces,
@@ -328,24 +418,34 @@ def _fit(
         diagonal=_diagonal(target),
         settings=settings,
         backend=backend,
+        control=torch.as_tensor(control, device=device),
+        passive=torch.as_tensor(passive, device=device),
+        order=torch.as_tensor(order, device=device),
     )
+
+    def on_control(momentum: np.ndarray) -> np.ndarray:
+        if np.shape(momentum) != (n, 3):
+            raise InvalidInput(f"a momentum on this template must have shape ({n}, 3)")
+        if len(passive) == 0:
+            return np.asarray(momentum, dtype=np.float64)
+        return lump_momentum(template, control, momentum)
+
     use_library = initial is None and library is not None
     total_iterations = sum(settings.iterations) + (settings.blend_iterations if use_library else 0)
     history: list[float] = []
     blend: dict[str, float] = {}
     if initial is not None:
-        p0 = np.asarray(initial)
+        p0 = on_control(initial)
     elif library is not None:
+        lumped = {key: on_control(m).astype(np.float32) for key, m in library.items()}
         blend = nearest_blend(
-            problem, template, target, library, history, total_iterations, progress
+            problem, template, target, lumped, history, total_iterations, progress
         )
-        p0 = np.zeros((template.n_vertices, 3))
+        p0 = np.zeros((len(control), 3))
         for key, w in blend.items():
-            p0 += w * np.asarray(library[key], dtype=np.float64)
+            p0 += w * np.asarray(lumped[key], dtype=np.float64)
     else:
-        p0 = np.zeros_like(template.vertices, dtype=np.float32)
-    if np.shape(p0) != (template.n_vertices, 3):
-        raise InvalidInput(f"initial momentum must have shape ({template.n_vertices}, 3)")
+        p0 = np.zeros((len(control), 3))
     p = torch.tensor(np.asarray(p0), dtype=real, device=device, requires_grad=True)
     data_value = float("nan")
     last = len(settings.widths) - 1
@@ -360,7 +460,7 @@ def _fit(
             kernel: VarifoldKernel = kernel, t_self: torch.Tensor = t_self, steps: int = steps
         ) -> tuple:
             e = problem.data_term(p, kernel, t_self, steps)
-            v0, _ = backend.field_torch(problem.q0, p, settings.sigma)
+            v0, _ = backend.field_torch(problem.q_control, p, settings.sigma)
             kinetic = 0.5 * (p * v0).sum()
             return settings.data_weight * e + kinetic, e
 
@@ -370,14 +470,14 @@ def _fit(
             p.copy_(torch.from_numpy(x.reshape(p.shape)))
             data_value = float(objective()[1])
     done = len(history)
-    momentum = p.detach().cpu().numpy().astype(np.float32)
+    momentum = np.zeros((n, 3), dtype=np.float32)
+    momentum[control] = p.detach().cpu().numpy()
     with torch.no_grad():
-        v0, _ = backend.field_torch(problem.q0, p, settings.sigma)
+        v0, _ = backend.field_torch(problem.q_control, p, settings.sigma)
         kinetic = float(0.5 * (p * v0).sum())
-        q1 = exp_map_torch(
-            problem.q0, p, sigma=settings.sigma, steps=settings.steps, backend=backend
-        )
-    shape = template.with_vertices(q1.cpu().numpy().astype(np.float64))
+    # the answer is shot as any momentum is, on the whole template
+    q1 = exp_map(template.vertices, momentum, sigma=settings.sigma, backend=backend).points
+    shape = template.with_vertices(np.asarray(q1, dtype=np.float64))
     seconds = time.perf_counter() - start
     distance = mean_surface_distance(shape, target)
     return FitResult(

@@ -65,6 +65,10 @@ class KernelBackend(Protocol):
         """(v, f) on torch tensors (n, 3), differentiable in q and p."""
         ...
 
+    def flow_torch(self, x: torch.Tensor, q: torch.Tensor, p: torch.Tensor, sigma: float) -> Any:
+        """u at passive points x (m, 3) on torch tensors, differentiable in x, q and p."""
+        ...
+
 
 def _torch_field(q: torch.Tensor, p: torch.Tensor, sigma: float) -> tuple[Any, Any]:
     """The field in row chunks; differentiable. Uses f_i = c(q_i Σ_j W_ij - Σ_j W_ij q_j)
@@ -126,6 +130,9 @@ class TorchBackend:
 
     def field_torch(self, q: torch.Tensor, p: torch.Tensor, sigma: float) -> tuple[Any, Any]:
         return _torch_field(q, p, sigma)
+
+    def flow_torch(self, x: torch.Tensor, q: torch.Tensor, p: torch.Tensor, sigma: float) -> Any:
+        return _torch_flow(x, q, p, sigma)
 
 
 _STDOUT_LOCK = threading.RLock()
@@ -191,22 +198,30 @@ class KeOpsBackend:
         import torch
 
         with torch.no_grad(), stdout_to_stderr():
-            from pykeops.torch import LazyTensor
-
             xt, qt, pt = self._tensors(x, q, p)
-            xi, qj = LazyTensor(xt[:, None, :]), LazyTensor(qt[None, :, :])
-            k = (-((xi - qj) ** 2).sum(-1) / sigma**2).exp()
-            u = (k * LazyTensor(pt[None, :, :])).sum(dim=1)
+            u = self._flow(xt, qt, pt, sigma)
         return np.asarray(u.cpu().numpy())
+
+    def _flow(self, x: Any, q: Any, p: Any, sigma: float) -> Any:
+        from pykeops.torch import LazyTensor
+
+        xi, qj = LazyTensor(x[:, None, :]), LazyTensor(q[None, :, :])
+        k = (-((xi - qj) ** 2).sum(-1) / sigma**2).exp()
+        return (k * LazyTensor(p[None, :, :])).sum(dim=1)
 
     def field_torch(self, q: torch.Tensor, p: torch.Tensor, sigma: float) -> tuple[Any, Any]:
         with stdout_to_stderr():
             return self._field(q, p, sigma)
 
+    def flow_torch(self, x: torch.Tensor, q: torch.Tensor, p: torch.Tensor, sigma: float) -> Any:
+        with stdout_to_stderr():
+            return self._flow(x, q, p, sigma)
+
 
 @dataclass
 class NativeBackend:
-    """The fused C kernels on the CPU; ``field_torch`` uses their hand-written adjoint."""
+    """The fused C kernels on the CPU; ``field_torch`` and ``flow_torch`` use their hand-written
+    adjoints."""
 
     cache_dir: Path | None = None
     name: str = "native"
@@ -233,6 +248,11 @@ class NativeBackend:
         from shared.shapes.native_autograd import native_field
 
         return native_field(q, p, sigma)
+
+    def flow_torch(self, x: torch.Tensor, q: torch.Tensor, p: torch.Tensor, sigma: float) -> Any:
+        from shared.shapes.native_autograd import native_flow
+
+        return native_flow(x, q, p, sigma)
 
 
 def _cuda_present() -> bool:

@@ -169,15 +169,49 @@ def exp_map_torch(
 
     The same Ralston scheme as :func:`exp_map`, on torch tensors, for Log*'s gradient.
     """
-    kb = resolve_backend(backend)
+    return _integrate_torch(points, momenta, None, sigma, steps, resolve_backend(backend))[0]
+
+
+def exp_map_torch_carrying(
+    points: torch.Tensor,
+    momenta: torch.Tensor,
+    passive: torch.Tensor,
+    *,
+    sigma: float = DEFAULT_SIGMA,
+    steps: int = DEFAULT_STEPS,
+    backend: str | KernelBackend = "auto",
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """(q(1) (n, 3), x(1) (m, 3)): :func:`exp_map_torch` with ``passive`` points (m, 3) riding
+    the geodesic, differentiable in all three.
+
+    Points that carry no momentum stay without it, so a momentum that is zero off ``points``
+    shoots a whole template exactly like this: Log* fits such momenta on a few control
+    points at O(n·m) cost per step instead of O(N²).
+    """
+    q, x = _integrate_torch(points, momenta, passive, sigma, steps, resolve_backend(backend))
+    assert x is not None
+    return q, x
+
+
+def _integrate_torch(
+    q: torch.Tensor,
+    p: torch.Tensor,
+    x: torch.Tensor | None,
+    sigma: float,
+    steps: int,
+    kb: KernelBackend,
+) -> tuple[torch.Tensor, torch.Tensor | None]:
     h = 1.0 / steps
     a = RALSTON_STAGE * h
     w1, w2 = (w * h for w in RALSTON_WEIGHTS)
-    q, p = points, momenta
     for _ in range(steps):
         v1, f1 = kb.field_torch(q, p, sigma)
         q2, p2 = q + a * v1, p + a * f1
         v2, f2 = kb.field_torch(q2, p2, sigma)
+        if x is not None:
+            u1 = kb.flow_torch(x, q, p, sigma)
+            u2 = kb.flow_torch(x + a * u1, q2, p2, sigma)
+            x = x + w1 * u1 + w2 * u2
         q = q + w1 * v1 + w2 * v2
         p = p + w1 * f1 + w2 * f2
-    return q
+    return q, x

@@ -138,3 +138,32 @@ def test_log_fits_a_withheld_natural_seed_the_same_twice(seeds_dir) -> None:
     assert first.relative_distance <= RECOVERY_TOLERANCE
     again = fit_momentum(t, target, FROM_LIBRARY, library=others)
     np.testing.assert_array_equal(again.momentum, first.momentum)
+
+
+def test_log_on_control_points_answers_a_momentum_zero_off_them(small_template) -> None:
+    from shared.shapes.fitting import control_point_indices, lump_momentum
+
+    control = control_point_indices(small_template, 40)
+    assert len(control) == 40 == len(set(control.tolist()))
+    assert np.array_equal(control, control_point_indices(small_template, 40))
+    everything = control_point_indices(small_template, 10**6)
+    assert np.array_equal(everything, np.arange(small_template.n_vertices))
+    library = {f"s{k}": smooth_momentum(small_template, seed=20 + k) for k in range(3)}
+    lumped = lump_momentum(small_template, control, library["s0"])
+    np.testing.assert_allclose(lumped.sum(axis=0), library["s0"].sum(axis=0), rtol=1e-5, atol=1e-6)
+    target = small_template.with_vertices(
+        exp_map(small_template.vertices, 0.6 * library["s1"]).points.astype(np.float64)
+    )
+    settings = FitSettings(
+        widths=(0.1, 0.04), iterations=(10, 10), control_points=40, blend_candidates=2
+    )
+    result = fit_momentum(small_template, target, settings, library=library)
+    off = np.setdiff1d(np.arange(small_template.n_vertices), control)
+    assert not result.momentum[off].any() and result.momentum[control].any()
+    # the reported shape is the momentum's own Exp* on the whole template
+    shot = exp_map(small_template.vertices, result.momentum).points
+    np.testing.assert_allclose(result.shape.vertices, shot, atol=1e-6)
+    start = fit_momentum(
+        small_template, target, FitSettings(widths=(), iterations=()), library=library
+    )
+    assert result.relative_distance < start.relative_distance

@@ -104,3 +104,52 @@ def test_bad_momenta_are_refused(small_template, momenta: np.ndarray, message: s
 def test_unknown_backend_is_refused(small_template) -> None:
     with pytest.raises(UnknownKey, match="unknown kernel backend"):
         exp_map(small_template.vertices, np.zeros((127, 3)), backend="cuda-magic")
+
+
+def test_the_native_flow_adjoint_is_the_gradient_of_the_flow() -> None:
+    import torch
+
+    from shared.shapes.kernels import NativeBackend, TorchBackend
+
+    g = torch.Generator().manual_seed(0)
+    x, q, p = (
+        torch.randn(n, 3, dtype=torch.float64, generator=g, requires_grad=True)
+        for n in (37, 23, 23)
+    )
+    native = NativeBackend()
+    assert torch.autograd.gradcheck(lambda a, b, c: native.flow_torch(a, b, c, 0.9), (x, q, p))
+    # and the same gradients as plain torch autograd, on more points than one block
+    x, q, p = (
+        torch.randn(n, 3, dtype=torch.float64, generator=g, requires_grad=True)
+        for n in (700, 300, 300)
+    )
+    w = torch.randn(700, 3, dtype=torch.float64, generator=g)
+    grads = []
+    for backend in (native, TorchBackend()):
+        (backend.flow_torch(x, q, p, 0.9) * w).sum().backward()
+        grads.append([t.grad.clone() for t in (x, q, p)])
+        for t in (x, q, p):
+            t.grad = None
+    for mine, theirs in zip(*grads, strict=True):
+        torch.testing.assert_close(mine, theirs, rtol=1e-10, atol=1e-10)
+
+
+def test_a_momentum_zero_off_control_points_shoots_like_carrying_the_rest(small_template) -> None:
+    """Log*'s control points: the vertices without momentum keep none and only ride along."""
+    import torch
+
+    from shared.shapes.shooting import exp_map_torch_carrying
+
+    n = small_template.n_vertices
+    control = np.arange(0, n, 3)
+    passive = np.setdiff1d(np.arange(n), control)
+    p = np.zeros((n, 3))
+    p[control] = smooth_momentum(small_template, seed=4)[control]
+    whole = exp_map(small_template.vertices, p, dtype=np.float64).points
+    q = torch.as_tensor(small_template.vertices, dtype=torch.float64)
+    qc, xp = exp_map_torch_carrying(
+        q[control], torch.as_tensor(p[control]), q[passive], backend="native"
+    )
+    assert np.abs(qc.numpy() - whole[control]).max() < 1e-10
+    assert np.abs(xp.numpy() - whole[passive]).max() < 1e-10
+    assert np.abs(whole - small_template.vertices).max() > 0.1

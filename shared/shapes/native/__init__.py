@@ -2,7 +2,8 @@
 (see :mod:`shared.native`).
 
 No numpy array crosses the boundary without being made contiguous structure-of-arrays
-``(3, n)`` first; see :func:`field`, :func:`field_adjoint`, :func:`flow`, :func:`varifold`.
+``(3, n)`` first; see :func:`field`, :func:`field_adjoint`, :func:`flow`, :func:`flow_adjoint`,
+:func:`varifold`.
 """
 
 from __future__ import annotations
@@ -50,6 +51,9 @@ def _declare(lib: ctypes.CDLL) -> None:
         fn.restype = i32
         fn = getattr(lib, f"samara_flow_{sfx}")
         fn.argtypes = [i32, ptr, i32, ptr, ptr, real, ptr]
+        fn.restype = i32
+        fn = getattr(lib, f"samara_flow_adjoint_{sfx}")
+        fn.argtypes = [i32, ptr, i32, ptr, ptr, ptr, real, ptr]
         fn.restype = i32
         fn = getattr(lib, f"samara_varifold_{sfx}")
         fn.argtypes = [i32, ptr, ptr, ptr, i32, ptr, ptr, ptr, real, real, ptr, ptr]
@@ -142,6 +146,26 @@ def flow(x: np.ndarray, q: np.ndarray, p: np.ndarray, sigma: float) -> np.ndarra
         fn(len(x), xs.ctypes.data, len(q), qs.ctypes.data, ps.ctypes.data, sigma, out.ctypes.data)
     )
     return out.T.copy()
+
+
+def flow_adjoint(
+    x: np.ndarray, q: np.ndarray, p: np.ndarray, grad_u: np.ndarray, sigma: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Gradients of Σ_k grad_u_k·u_k (u from :func:`flow`) with respect to x, q and p.
+
+    x, grad_u (m, 3); q, p (n, 3); one dtype. Returns (grad_x (m, 3), grad_q, grad_p (n, 3)).
+    """
+    dtype = np.dtype(q.dtype)
+    lib, m, n = load(), len(x), len(q)
+    arrays = [_soa(a, dtype) for a in (x, q, p, grad_u)]
+    out = np.empty(3 * m + 6 * n, dtype)
+    fn = getattr(lib, f"samara_flow_adjoint_{_suffix(dtype)}")
+    xs, qs, ps, gs = (a.ctypes.data for a in arrays)
+    _check(fn(m, xs, n, qs, ps, gs, sigma, out.ctypes.data))
+    gx = out[: 3 * m].reshape(3, m).T.copy()
+    gq = out[3 * m : 3 * m + 3 * n].reshape(3, n).T.copy()
+    gp = out[3 * m + 3 * n :].reshape(3, n).T.copy()
+    return gx, gq, gp
 
 
 def varifold(

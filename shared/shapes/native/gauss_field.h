@@ -8,6 +8,7 @@
  *   field:    v_i = sum_j K_ij p_j          f_i = c sum_j K_ij a_ij d_ij   (= dp_i/dt)
  *   flow:     u_k = sum_j K(x_k, q_j) p_j   (velocity at passive points x_k)
  *   adjoint:  gradients of sum_i gv_i.v_i + gf_i.f_i with respect to q and p.
+ *   flow adjoint: gradients of sum_k g_k.u_k with respect to x, q and p.
  *
  * field and adjoint visit each unordered pair once (the kernel is symmetric). The pairs of
  * blocks are cut into a fixed number of groups, each summed serially into its own buffer and
@@ -249,6 +250,71 @@ int FN(samara_flow_)(int m, const REAL *x, int n, const REAL *q, const REAL *p, 
         u[m + k] = sy;
         u[2 * m + k] = sz;
     }
+        denormals_restore_(csr);
+    }
+    return 0;
+}
+
+/* Gradients of sum_k g_k . u_k (u from flow) with respect to x, q and p:
+ *   gx_k = -c sum_j K_kj (g_k . p_j) (x_k - q_j)
+ *   gq_j =  c sum_k K_kj (g_k . p_j) (x_k - q_j)      gp_j = sum_k K_kj g_k
+ * Two sweeps, one over the rows of x and one over those of q, each row summed serially by
+ * one thread: the kernel is evaluated twice per pair, but no two threads ever add into one
+ * row, so the result has the same bits on every run. out = [gx (3m); gq (3n); gp (3n)]. */
+int FN(samara_flow_adjoint_)(int m, const REAL *x, int n, const REAL *q, const REAL *p,
+                             const REAL *g, REAL sigma, REAL *out) {
+    const REAL inv_s2 = (REAL)1.0 / (sigma * sigma);
+    const REAL c = (REAL)2.0 * inv_s2;
+    const REAL *xx = x, *xy = x + m, *xz = x + 2 * m;
+    const REAL *qx = q, *qy = q + n, *qz = q + 2 * n;
+    const REAL *px = p, *py = p + n, *pz = p + 2 * n;
+    const REAL *gx = g, *gy = g + m, *gz = g + 2 * m;
+    REAL *ox = out, *oq = out + 3 * m, *op = out + 3 * m + 3 * n;
+#pragma omp parallel if ((double)n * m > PARALLEL_PAIRS)
+    {
+        const unsigned int csr = denormals_off_();
+#pragma omp for schedule(static)
+        for (int k = 0; k < m; ++k) {
+            const REAL xk = xx[k], yk = xy[k], zk = xz[k];
+            const REAL ak = gx[k], bk = gy[k], ck = gz[k];
+            REAL sx = 0, sy = 0, sz = 0;
+#pragma omp simd reduction(+ : sx, sy, sz)
+            for (int j = 0; j < n; ++j) {
+                const REAL dx = xk - qx[j], dy = yk - qy[j], dz = zk - qz[j];
+                const REAL w = FN(neg_exp_)(-(dx * dx + dy * dy + dz * dz) * inv_s2) *
+                               (ak * px[j] + bk * py[j] + ck * pz[j]);
+                sx += w * dx;
+                sy += w * dy;
+                sz += w * dz;
+            }
+            ox[k] = -c * sx;
+            ox[m + k] = -c * sy;
+            ox[2 * m + k] = -c * sz;
+        }
+#pragma omp for schedule(static)
+        for (int j = 0; j < n; ++j) {
+            const REAL xj = qx[j], yj = qy[j], zj = qz[j];
+            const REAL aj = px[j], bj = py[j], cj = pz[j];
+            REAL sx = 0, sy = 0, sz = 0, tx = 0, ty = 0, tz = 0;
+#pragma omp simd reduction(+ : sx, sy, sz, tx, ty, tz)
+            for (int k = 0; k < m; ++k) {
+                const REAL dx = xx[k] - xj, dy = xy[k] - yj, dz = xz[k] - zj;
+                const REAL kk = FN(neg_exp_)(-(dx * dx + dy * dy + dz * dz) * inv_s2);
+                const REAL w = kk * (gx[k] * aj + gy[k] * bj + gz[k] * cj);
+                sx += w * dx;
+                sy += w * dy;
+                sz += w * dz;
+                tx += kk * gx[k];
+                ty += kk * gy[k];
+                tz += kk * gz[k];
+            }
+            oq[j] = c * sx;
+            oq[n + j] = c * sy;
+            oq[2 * n + j] = c * sz;
+            op[j] = tx;
+            op[n + j] = ty;
+            op[2 * n + j] = tz;
+        }
         denormals_restore_(csr);
     }
     return 0;
