@@ -22,6 +22,7 @@ _TOPICS = (
     "optimize",
     "study",
     "paper",
+    "compare",
     "service",
 )
 """Modules of this package that add commands."""

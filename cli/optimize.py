@@ -8,7 +8,8 @@ import typer
 
 from cli.apps import bench_app
 from cli.output import command_errors, emit, note
-from services.bench.optimizer import BENCH_BUDGET, BENCH_SEEDS, VARIANTS, optimizer_benchmark
+from services.bench.optimizer import BENCH_BUDGET, BENCH_SEEDS, optimizer_benchmark
+from shared.optim.registry import VARIANTS
 
 
 def _human(report: dict[str, Any]) -> str:

@@ -136,7 +136,7 @@ class PoolStudy:
         pass
 
 
-def _runner_for(config: Any) -> Any:
+def runner_for(config: Any) -> Any:
     # The studies' JobRunner, on the study's own store.
     from services.study import JobRunner
 
@@ -212,7 +212,7 @@ def study_paper(
             backend: Any = (
                 PoolStudy(api, str(token), folder)
                 if api is not None
-                else EmbeddedStudy(cfg, folder, _runner_for(cfg), on_iteration)
+                else EmbeddedStudy(cfg, folder, runner_for(cfg), on_iteration)
             )
             try:
                 report, outcome, designs, flights = run_study(

@@ -217,8 +217,22 @@ def _statistics(losses: list[float], flown: int) -> dict[str, Any]:
         "spread": float(np.std(losses)) if losses else None,
         "flights": flown,
         "done": len(losses),
+        "complete": flown > 0 and len(losses) == flown,
         "losses": losses,
     }
+
+
+def design_losses(
+    design: Design, alphas: list[InitialCondition], flights: dict[str, Flight]
+) -> dict[str, Any]:
+    """Mean and spread of one design's loss over its re-flights, and how many gave one."""
+    rows = [flights.get(reflight_id(design, j)) for j in range(len(alphas))]
+    losses = [
+        float(f.loss)
+        for f in rows
+        if f is not None and f.status == "done" and f.loss is not None and math.isfinite(f.loss)
+    ]
+    return {"weights": design.weights.coefficients(), **_statistics(losses, len(rows))}
 
 
 def evaluation(
@@ -226,21 +240,16 @@ def evaluation(
 ) -> dict[str, Any]:
     """Mean and spread of each design's loss over the re-flights; the best base; the change.
 
-    The spread is the standard deviation over the flights that gave a loss.
+    The spread is the standard deviation over the flights that gave a loss. A flight that
+    diverged or was refused counts against its design: the best natural base is the best
+    mean among the bases that finished every re-flight (among those that finished the most,
+    when none did), so that a base is not crowned on the few launches it survived.
     """
-    table: dict[str, dict[str, Any]] = {}
-    for design in designs:
-        rows = [flights.get(reflight_id(design, j)) for j in range(len(alphas))]
-        losses = [
-            float(f.loss)
-            for f in rows
-            if f is not None and f.status == "done" and f.loss is not None and math.isfinite(f.loss)
-        ]
-        table[design.label] = {
-            "weights": design.weights.coefficients(),
-            **_statistics(losses, len(rows)),
-        }
+    table = {design.label: design_losses(design, alphas, flights) for design in designs}
     bases = {k: v for k, v in table.items() if k.startswith("base:") and v["mean"] is not None}
+    if bases:
+        most = max(v["done"] for v in bases.values())
+        bases = {k: v for k, v in bases.items() if v["done"] == most}
     best = min(bases, key=lambda k: bases[k]["mean"]) if bases else None
     best_loss = table[best]["mean"] if best else None
     optimised = table.get("optimised", {}).get("mean")
@@ -251,6 +260,7 @@ def evaluation(
         "designs": table,
         "best_base": best.removeprefix("base:") if best else None,
         "best_base_loss": best_loss,
+        "best_base_complete": table[best]["complete"] if best else None,
         "start_loss": table["start"]["mean"],
         "optimised_loss": optimised,
         "relative_change": change,

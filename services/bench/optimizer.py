@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from shared.errors import InvalidInput
+from shared.optim.registry import VARIANTS
 
 BENCH_BUDGET = 600
 """Evaluations per run: the paper's 100 iterations of 5 probes and a centre."""
@@ -26,15 +27,6 @@ BENCH_FRESH_ALPHAS = 64
 """α draws that estimate the expected loss of a run's final weights."""
 BENCH_BATCH = 6
 """Evaluations per iteration for every optimiser (probes + centre of ZeroGrads)."""
-
-VARIANTS: dict[str, tuple[str, dict[str, Any]]] = {
-    "zerograds": ("zerograds", {}),
-    "zerograds_replay": ("zerograds", {"replay": True}),
-    "random": ("random", {}),
-    "cmaes": ("cmaes", {}),
-    "tpe": ("tpe", {}),
-}
-"""Benchmarked optimisers: report name -> (optimiser kind, options beyond the defaults)."""
 
 
 @dataclass

@@ -19,6 +19,21 @@ OPTIMIZERS: dict[str, type[BatchOptimizer]] = {
 """Every optimiser kind, by its OptimizerSpec name."""
 
 
+VARIANTS: dict[str, tuple[str, dict[str, Any]]] = {
+    "zerograds": ("zerograds", {}),
+    "zerograds_replay": ("zerograds", {"replay": True}),
+    "random": ("random", {}),
+    "cmaes": ("cmaes", {}),
+    "tpe": ("tpe", {}),
+}
+"""Optimisers compared side by side: name -> (optimiser kind, options beyond its defaults)."""
+
+
+def variant(name: str) -> tuple[str, dict[str, Any]]:
+    """(kind, options) of a compared optimiser, or :class:`UnknownKey` naming the known ones."""
+    return lookup(VARIANTS, name, "optimiser variant")
+
+
 def optimizer_class(kind: str) -> type[BatchOptimizer]:
     """The class of an optimiser kind, or :class:`UnknownKey` naming the known kinds."""
     return lookup(OPTIMIZERS, kind, "optimiser")

@@ -199,6 +199,26 @@ def test_evaluation_picks_the_best_base_by_its_mean() -> None:
     assert ev["relative_change"] == pytest.approx(-0.2)
 
 
+def test_a_base_that_diverged_on_some_launches_is_not_the_best_base() -> None:
+    w = ShapeWeights
+    designs = [
+        Design("start", w(weights={"a": 1.0}, mode="barycentric")),
+        Design("base:a", w(weights={"a": 1.0}, mode="barycentric")),
+        Design("base:b", w(weights={"b": 1.0}, mode="barycentric")),
+    ]
+    alphas = [None, None, None]
+    # b is faster on the one launch it survived; a finished all three
+    losses = {"base:a": [-2.0, -2.0, -2.0], "base:b": [-9.0, None, None]}
+    flights = {
+        reflight_id(d, j): Flight(status="done" if x is not None else "diverged", loss=x)
+        for d in designs[1:]
+        for j, x in enumerate(losses[d.label])
+    }
+    ev = evaluation(designs, alphas, flights)  # type: ignore[arg-type]
+    assert ev["best_base"] == "a" and ev["best_base_complete"] is True
+    assert ev["designs"]["base:b"]["complete"] is False and ev["designs"]["base:b"]["done"] == 1
+
+
 # -- the command ----------------------------------------------------------------------------
 
 
