@@ -164,6 +164,10 @@ def fit_momentum(
         raise InvalidInput("fit settings: widths and iterations need one entry per stage")
     if settings.coarse_steps is not None and settings.coarse_steps < 1:
         raise InvalidInput(f"fit settings: coarse_steps must be >= 1, got {settings.coarse_steps}")
+    if settings.control_points is not None and settings.control_points < 1:
+        raise InvalidInput(
+            f"fit settings: control_points must be >= 1, got {settings.control_points}"
+        )
     if library is not None and not library:
         raise InvalidInput("the library to start Log* from holds no seeds")
     backend = resolve_backend(settings.backend)

@@ -81,9 +81,11 @@ def test_native_varifold_matches_torch_in_value_and_gradient(
     assert np.abs(g_native - g_torch).max() <= tolerance * np.abs(g_torch).max()
 
 
-def test_coarse_steps_must_be_positive(small_template) -> None:
+def test_coarse_steps_and_control_points_must_be_positive(small_template) -> None:
     with pytest.raises(InvalidInput, match="coarse_steps"):
         fit_momentum(small_template, small_template, FitSettings(coarse_steps=0))
+    with pytest.raises(InvalidInput, match="control_points"):
+        fit_momentum(small_template, small_template, FitSettings(control_points=0))
 
 
 def test_the_face_measure_gradient_has_the_same_bits_every_time() -> None:
