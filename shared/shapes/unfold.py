@@ -15,7 +15,8 @@ along one direction is cut across, not into four copies as thin as itself. A boa
 Scaphium wallichii of the natural library (``seed120``), whose two sheets meet along its
 midrib with triangles squeezed up to 70-fold across, needs it: cut into four, its slivers
 still met in 138 pairs of faces when the next round would have passed ``max_growth``
-(4 rounds, +184 % faces); cut across, its mesh is clean after 8 rounds at +187 %.
+(4 rounds, +184 % faces); cut across, its mesh is clean after 8 rounds at +187 % (after 11
+rounds on a CPU with narrower vectors, see :attr:`UnfoldSettings.max_rounds`).
 
 On the natural 5000-vertex library this leaves every seed shot alone, and every blend of
 four of the paper's eight bases at 0.5 each, free of self-intersections (checked again by
@@ -46,8 +47,11 @@ from shared.shapes.shooting import ShotResult, carry
 class UnfoldSettings:
     """How hard :func:`unfold` tries."""
 
-    max_rounds: int = 8
-    """Refinement rounds at most; a mesh still meeting itself after them is reported."""
+    max_rounds: int = 12
+    """Refinement rounds at most; a mesh still meeting itself after them is reported. The
+    shot's last bits depend on the CPU's vector width (the kernels' sums are split across
+    its lanes), and so do the rounds a squeezed seed needs: seed120 is clean after 8 on an
+    AVX-512 machine, after 11 on an AVX2 one. ``max_growth`` bounds the work either way."""
     ring: int = 1
     """Layers of neighbouring faces refined with the faces that meet."""
     max_growth: float = 2.0
