@@ -29,6 +29,12 @@ POOL_POLL_S = 5.0
 """How often a study on a pool asks how its task and re-flights stand."""
 
 
+def recommendation(loss: float | None) -> str:
+    """A progress line's loss: the optimiser's current recommendation (ZeroGrads' centre, at
+    its latest evaluation), which may rise between iterations, unlike a best-so-far."""
+    return "no loss yet" if loss is None else f"recommended design's loss {loss:.4g}"
+
+
 class PoolStudy:
     """A study's jobs on a samara server: the task submitted to it, the re-flights as
     one-off simulations, every id kept in ``pool.json`` so that a restart finds them."""
@@ -71,7 +77,7 @@ class PoolStudy:
                 seen = row["iteration"]
                 typer.echo(
                     f"task {task_id[:8]}: {row['status']}, iteration {seen}/{row['iterations']}, "
-                    f"best {row['best_loss']}",
+                    f"{recommendation(row['best_loss'])}",
                     err=True,
                 )
             if row["status"] in FINAL_TASK_STATUSES:
@@ -205,7 +211,7 @@ def study_paper(
             def on_iteration(row: Any) -> None:
                 typer.echo(
                     f"{chosen.name}: iteration {row.iteration}/{row.iterations}, "
-                    f"best {row.best_loss}",
+                    f"{recommendation(row.best_loss)}",
                     err=True,
                 )
 
