@@ -41,7 +41,7 @@ def study_optimizers(
     with command_errors():
         from cli.paper import runner_for
         from services.comparison import comparison_table, run_comparison
-        from shared.schemas import TaskSpec
+        from services.paper import with_budget
         from shared.tasks.files import load_task_file
 
         started = time.perf_counter()
@@ -49,11 +49,7 @@ def study_optimizers(
             raise InvalidInput(f"--reflights must be at least 1, not {reflights}")
         spec = load_task_file(task_file)
         if budget is not None:
-            if budget < 1:
-                raise InvalidInput(f"--budget must be at least 1 iteration, not {budget}")
-            data = spec.model_dump(mode="json")
-            data["optimizer"]["iterations"] = budget
-            spec = TaskSpec.model_validate(data)
+            spec = with_budget(spec, budget)
         names = [x.strip() for x in optimizers.split(",") if x.strip()]
         cfg = settings()
         report = run_comparison(

@@ -112,8 +112,16 @@ def study_task(
         data["mode"] = mode
         if mode == WeightMode.barycentric.value:
             data.pop("weight_sum_max", None)  # the cap belongs to the arbitrary mode
-    if budget is not None:
-        data["optimizer"]["iterations"] = budget
+    spec = TaskSpec.model_validate(data)
+    return spec if budget is None else with_budget(spec, budget)
+
+
+def with_budget(spec: TaskSpec, budget: int) -> TaskSpec:
+    """``spec`` with ``budget`` optimiser iterations; InvalidInput below 1."""
+    if budget < 1:
+        raise InvalidInput(f"--budget must be at least 1 iteration, not {budget}")
+    data = spec.model_dump(mode="json")
+    data["optimizer"]["iterations"] = budget
     return TaskSpec.model_validate(data)
 
 

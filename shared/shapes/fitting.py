@@ -232,18 +232,23 @@ def control_point_indices(template: TriangleMesh, count: int) -> np.ndarray:
     return np.array(sorted(chosen))
 
 
-def lump_momentum(template: TriangleMesh, control: np.ndarray, momentum: np.ndarray) -> np.ndarray:
-    """(M, 3) float64: each vertex's momentum added onto its nearest control point.
+def control_owners(template: TriangleMesh, control: np.ndarray) -> np.ndarray:
+    """(N,) for each template vertex, the position in ``control`` of its nearest control point."""
+    from scipy.spatial import cKDTree
+
+    points = np.asarray(template.vertices)
+    return np.asarray(cKDTree(points[control]).query(points)[1])
+
+
+def lump_momentum(owners: np.ndarray, count: int, momentum: np.ndarray) -> np.ndarray:
+    """(count, 3) float64: each vertex's momentum added onto its control point (``owners``
+    from :func:`control_owners`).
 
     The field Σ_j K(x, q_j) p_j changes by less than the kernel varies across one control
     point's cell, so the lumped momentum starts (nearly) the same geodesic.
     """
-    from scipy.spatial import cKDTree
-
-    points = np.asarray(template.vertices)
-    owner = cKDTree(points[control]).query(points)[1]
-    out = np.zeros((len(control), 3))
-    np.add.at(out, owner, np.asarray(momentum, dtype=np.float64))
+    out = np.zeros((count, 3))
+    np.add.at(out, owners, np.asarray(momentum, dtype=np.float64))
     return out
 
 
@@ -341,7 +346,6 @@ def _minimise(stage: _Stage, x0: np.ndarray, iterations: int, bounds: Any = None
 
 def nearest_blend(
     problem: _Problem,
-    template: TriangleMesh,
     target: TriangleMesh,
     library: Mapping[str, np.ndarray],
     history: list[float],
@@ -427,12 +431,14 @@ def _fit(
         order=torch.as_tensor(order, device=device),
     )
 
+    owners = control_owners(template, control) if len(passive) else None
+
     def on_control(momentum: np.ndarray) -> np.ndarray:
         if np.shape(momentum) != (n, 3):
             raise InvalidInput(f"a momentum on this template must have shape ({n}, 3)")
-        if len(passive) == 0:
+        if owners is None:
             return np.asarray(momentum, dtype=np.float64)
-        return lump_momentum(template, control, momentum)
+        return lump_momentum(owners, len(control), momentum)
 
     use_library = initial is None and library is not None
     total_iterations = sum(settings.iterations) + (settings.blend_iterations if use_library else 0)
@@ -442,9 +448,7 @@ def _fit(
         p0 = on_control(initial)
     elif library is not None:
         lumped = {key: on_control(m).astype(np.float32) for key, m in library.items()}
-        blend = nearest_blend(
-            problem, template, target, lumped, history, total_iterations, progress
-        )
+        blend = nearest_blend(problem, target, lumped, history, total_iterations, progress)
         p0 = np.zeros((len(control), 3))
         for key, w in blend.items():
             p0 += w * np.asarray(lumped[key], dtype=np.float64)

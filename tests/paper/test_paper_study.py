@@ -177,6 +177,16 @@ def test_designs_share_flights_and_alphas() -> None:
     assert all(a == alphas for a in by_design.values())  # the same α for every design
 
 
+def _flights(designs: list[Design], losses: dict[str, list]) -> dict[str, Flight]:
+    """Re-flights of the designs named in ``losses``: a loss, or None for a diverged one."""
+    return {
+        reflight_id(d, j): Flight(status="done" if x is not None else "diverged", loss=x)
+        for d in designs
+        if d.label in losses
+        for j, x in enumerate(losses[d.label])
+    }
+
+
 def test_evaluation_picks_the_best_base_by_its_mean() -> None:
     w = ShapeWeights
     designs = [
@@ -187,12 +197,7 @@ def test_evaluation_picks_the_best_base_by_its_mean() -> None:
     ]
     alphas = [None, None]  # only their number matters here
     losses = {"base:a": [-1.0, -3.0], "base:b": [-2.5, -2.5], "optimised": [-3.0, None]}
-    flights = {}
-    for d in designs[1:]:
-        for j, loss in enumerate(losses[d.label]):
-            status = "done" if loss is not None else "diverged"
-            flights[reflight_id(d, j)] = Flight(status=status, loss=loss)
-    ev = evaluation(designs, alphas, flights)  # type: ignore[arg-type]
+    ev = evaluation(designs, alphas, _flights(designs, losses))  # type: ignore[arg-type]
     assert ev["best_base"] == "b" and ev["best_base_loss"] == -2.5
     assert ev["start_loss"] == -2.0 and ev["spread"]["start"] == 1.0
     assert ev["optimised_loss"] == -3.0 and ev["designs"]["optimised"]["done"] == 1
@@ -209,12 +214,7 @@ def test_a_base_that_diverged_on_some_launches_is_not_the_best_base() -> None:
     alphas = [None, None, None]
     # b is faster on the one launch it survived; a finished all three
     losses = {"base:a": [-2.0, -2.0, -2.0], "base:b": [-9.0, None, None]}
-    flights = {
-        reflight_id(d, j): Flight(status="done" if x is not None else "diverged", loss=x)
-        for d in designs[1:]
-        for j, x in enumerate(losses[d.label])
-    }
-    ev = evaluation(designs, alphas, flights)  # type: ignore[arg-type]
+    ev = evaluation(designs, alphas, _flights(designs, losses))  # type: ignore[arg-type]
     assert ev["best_base"] == "a" and ev["best_base_complete"] is True
     assert ev["designs"]["base:b"]["complete"] is False and ev["designs"]["base:b"]["done"] == 1
 

@@ -143,7 +143,7 @@ def test_log_fits_a_withheld_natural_seed_the_same_twice(seeds_dir) -> None:
 
 
 def test_log_on_control_points_answers_a_momentum_zero_off_them(small_template) -> None:
-    from shared.shapes.fitting import control_point_indices, lump_momentum
+    from shared.shapes.fitting import control_owners, control_point_indices, lump_momentum
 
     control = control_point_indices(small_template, 40)
     assert len(control) == 40 == len(set(control.tolist()))
@@ -151,7 +151,7 @@ def test_log_on_control_points_answers_a_momentum_zero_off_them(small_template) 
     everything = control_point_indices(small_template, 10**6)
     assert np.array_equal(everything, np.arange(small_template.n_vertices))
     library = {f"s{k}": smooth_momentum(small_template, seed=20 + k) for k in range(3)}
-    lumped = lump_momentum(small_template, control, library["s0"])
+    lumped = lump_momentum(control_owners(small_template, control), 40, library["s0"])
     np.testing.assert_allclose(lumped.sum(axis=0), library["s0"].sum(axis=0), rtol=1e-5, atol=1e-6)
     target = small_template.with_vertices(
         exp_map(small_template.vertices, 0.6 * library["s1"]).points.astype(np.float64)
