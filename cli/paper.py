@@ -172,12 +172,21 @@ def study_paper(
         None, "--mode", help="weight mode: barycentric or arbitrary [default: the task file's]"
     ),
     out: Path | None = typer.Option(
-        None, "--out", help="the study's folder: store, figures, report [default: out/paper-NAME]"
+        None,
+        "--out",
+        help="the study's folder: store, figures, report [default: out/paper-NAME, "
+        "out/paper-NAME-COLUMN outside the samara column]",
     ),
     budget: int | None = typer.Option(
         None, "--budget", help="optimiser iterations [default: the task file's]"
     ),
     reflights: int = typer.Option(12, "--reflights", help="fresh α per design in the evaluation"),
+    column: str | None = typer.Option(
+        None,
+        "--column",
+        help="samara (the default flight) or reproduction (the paper's own configuration) "
+        "[default: samara]",
+    ),
     task_file: Path | None = typer.Option(
         None, "--task", help="a task file instead of examples/paper/EXPERIMENT.yaml"
     ),
@@ -188,8 +197,10 @@ def study_paper(
     """Run one of the paper's experiments and re-fly its designs under fresh α."""
     with command_errors():
         from services.paper import (
+            DEFAULT_COLUMN,
             EmbeddedStudy,
             evaluation_table,
+            get_column,
             get_experiment,
             run_study,
             study_lock,
@@ -199,12 +210,14 @@ def study_paper(
 
         started = time.perf_counter()
         chosen = get_experiment(experiment)
-        spec = study_task(chosen, task_file, mode=mode, budget=budget)
+        configuration = get_column(column or DEFAULT_COLUMN)
+        spec = study_task(chosen, task_file, mode=mode, budget=budget, column=configuration)
         if reflights < 1:
             raise InvalidInput(f"--reflights must be at least 1, not {reflights}")
         if api is not None and not token:
             raise InvalidInput("--api needs --token (or SAMARA_TOKEN)")
-        folder = out if out is not None else Path("out") / f"paper-{chosen.name}"
+        suffix = "" if configuration.name == DEFAULT_COLUMN else f"-{configuration.name}"
+        folder = out if out is not None else Path("out") / f"paper-{chosen.name}{suffix}"
         cfg = settings()
         with study_lock(folder):
 
@@ -239,6 +252,7 @@ def study_paper(
                 )
             finally:
                 backend.close()
+            report["column"] = configuration.name
             report["machinery"] = (
                 f"pool at {api}" if api is not None else "embedded: SQLite store, inline executor"
             )

@@ -85,15 +85,46 @@ def get_experiment(name: str) -> Experiment:
     return lookup(EXPERIMENTS, name, "experiment", "known experiments")
 
 
+@dataclass(frozen=True)
+class Column:
+    """A configuration every experiment is run in: a column of docs/results.md."""
+
+    name: str
+    description: str
+    simulation: dict[str, Any] = field(default_factory=dict)
+    """SimulationSpec fields it sets over the task file's."""
+
+
+COLUMNS: dict[str, Column] = {
+    "samara": Column("samara", "samara's default flight, as the task file gives it"),
+    "reproduction": Column(
+        "reproduction",
+        "the paper's own configuration: the public code's mass model (nut at the shot "
+        "shape's origin, the shell as equal masses on the vertices) on the task's lattice",
+        {"mass_model": "paper"},
+    ),
+}
+"""The configurations an experiment is run in, by name."""
+
+DEFAULT_COLUMN = "samara"
+"""The column a study runs in unless told."""
+
+
+def get_column(name: str) -> Column:
+    """The column, or UnknownKey naming the known ones."""
+    return lookup(COLUMNS, name, "column", "known columns")
+
+
 def study_task(
     experiment: Experiment,
     task_file: Path | None = None,
     *,
     mode: str | None = None,
     budget: int | None = None,
+    column: Column | None = None,
 ) -> TaskSpec:
     """The experiment's TaskSpec: its task file (or ``task_file``), with the weight mode
-    and the iteration budget replaced when given."""
+    and the iteration budget replaced when given, in ``column``'s configuration."""
     from shared.tasks.files import load_task_file
 
     if budget is not None and budget < 1:
@@ -112,6 +143,11 @@ def study_task(
         data["mode"] = mode
         if mode == WeightMode.barycentric.value:
             data.pop("weight_sum_max", None)  # the cap belongs to the arbitrary mode
+    if column is not None and column.simulation:
+        from shared.tasks import simulation_for
+
+        base = simulation_for(spec).model_dump(mode="json")
+        data["simulation"] = {**base, **column.simulation}
     spec = TaskSpec.model_validate(data)
     return spec if budget is None else with_budget(spec, budget)
 

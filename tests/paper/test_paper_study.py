@@ -22,6 +22,7 @@ from services.paper import (
     Design,
     Flight,
     evaluation,
+    get_column,
     get_experiment,
     reflight_alphas,
     reflight_id,
@@ -108,6 +109,25 @@ def test_study_task_overrides_and_refusals() -> None:
         get_experiment("glide")
     with pytest.raises(InvalidInput, match="needs kind 'spin'"):
         study_task(spin, REPO / "examples" / "descent-quick.yaml")
+
+
+def test_the_reproduction_column_sets_the_public_codes_masses_and_nothing_else() -> None:
+    spin = get_experiment("spin")
+    samara = study_task(spin, column=get_column("samara"))
+    reproduction = study_task(spin, column=get_column("reproduction"))
+    assert samara == study_task(spin)
+    assert reproduction.simulation is not None and samara.simulation is not None
+    assert reproduction.simulation.mass_model == "paper"
+    rest = reproduction.simulation.model_dump(exclude={"mass_model"})
+    assert rest == samara.simulation.model_dump(exclude={"mass_model"})
+    assert reproduction.model_dump(exclude={"simulation"}) == samara.model_dump(
+        exclude={"simulation"}
+    )
+    # a task file without a simulation gets its kind's default, in the column's masses
+    boomerang = study_task(get_experiment("boomerang"), column=get_column("reproduction"))
+    assert boomerang.simulation is not None and boomerang.simulation.mass_model == "paper"
+    with pytest.raises(UnknownKey, match="known columns: samara, reproduction"):
+        get_column("paper")
 
 
 def test_weight_sum_cap_is_per_task() -> None:
@@ -229,6 +249,7 @@ def test_bad_input_exits_2_with_a_message(tmp_path: Path) -> None:
         (["spin", "--budget", "0"], "--budget must be at least 1 iteration, not 0"),
         (["spin", "--reflights", "0"], "--reflights must be at least 1"),
         (["spin", "--mode", "convex"], "--mode must be barycentric or arbitrary"),
+        (["spin", "--column", "paper"], "unknown column 'paper'"),
         (["spin", "--api", "http://127.0.0.1:9"], "--api needs --token"),
         (["spin", "--api", "http://127.0.0.1:9", "--token", "t"], "cannot reach"),
     ):
