@@ -181,6 +181,13 @@ def study_paper(
         None, "--budget", help="optimiser iterations [default: the task file's]"
     ),
     reflights: int = typer.Option(12, "--reflights", help="fresh α per design in the evaluation"),
+    validate: int | None = typer.Option(
+        None,
+        "--validate",
+        help="then fly the start, the best base and the optimised design again under the "
+        "first K of those α on the validate fidelity (a 1.5× finer lattice, about 5× a flight)",
+        metavar="K",
+    ),
     column: str | None = typer.Option(
         None,
         "--column",
@@ -199,6 +206,7 @@ def study_paper(
         from services.paper import (
             DEFAULT_COLUMN,
             EmbeddedStudy,
+            check_validation,
             evaluation_table,
             get_column,
             get_experiment,
@@ -214,6 +222,7 @@ def study_paper(
         spec = study_task(chosen, task_file, mode=mode, budget=budget, column=configuration)
         if reflights < 1:
             raise InvalidInput(f"--reflights must be at least 1, not {reflights}")
+        check_validation(validate, reflights)
         if api is not None and not token:
             raise InvalidInput("--api needs --token (or SAMARA_TOKEN)")
         suffix = "" if configuration.name == DEFAULT_COLUMN else f"-{configuration.name}"
@@ -239,6 +248,7 @@ def study_paper(
                     spec,
                     backend,
                     reflights=reflights,
+                    validation=validate,
                     progress=lambda text: typer.echo(text, err=True),
                 )
                 files, missing = write_figures(

@@ -31,9 +31,23 @@ KERNELS_HELP = "the simulator backend: auto, native (C, CPU) or taichi (default:
 MASS_MODEL_HELP = "how the mass is spread: shell, paper or natural (default: the spec's)"
 """Help of ``--mass-model`` (``shared.sim.masses``)."""
 
-REFINE_HELP = "run the same flight on a lattice K times finer in space and time"
+REFINE_HELP = "run the same flight on a lattice K times finer in space and time (K ≥ 1: 1.5, 2)"
 """Help of ``--refine``: --grid, --steps and --every count cells and steps at the default
 resolution; the run uses K times as many."""
+
+FIDELITY_HELP = "a named lattice: optimise (the spec's own) or validate (1.5× finer)"
+"""Help of ``--fidelity`` (``shared.sim.fidelities``)."""
+
+
+def refinement(refine: float, fidelity: str | None) -> float:
+    """The lattice factor of ``--refine`` or ``--fidelity`` (one of them, not both)."""
+    if fidelity is None:
+        return refine
+    from shared.sim.fidelities import get_fidelity
+
+    if refine != 1:
+        raise InvalidInput("give --refine or --fidelity, not both")
+    return get_fidelity(fidelity).refine
 
 
 def parse_vector(text: str | None, option: str) -> tuple[float, float, float]:
@@ -85,7 +99,8 @@ def simulate_command(
     mesh: Path | None = typer.Option(None, "--mesh", help="a seed mesh file instead"),
     steps: int = typer.Option(10_000, "--steps", help="lattice steps (1e-4 s each)"),
     grid: int = typer.Option(41, "--grid", help="lattice edge in cells"),
-    refine: int = typer.Option(1, "--refine", min=1, help=REFINE_HELP),
+    refine: float = typer.Option(1.0, "--refine", min=1.0, help=REFINE_HELP),
+    fidelity: str | None = typer.Option(None, "--fidelity", help=FIDELITY_HELP),
     vein_edge: str | None = typer.Option(None, "--vein", help=VEIN_HELP),
     vein_fraction: float | None = typer.Option(
         None, "--vein-fraction", help="share of the shell's mass on the --vein edge (0.3)"
@@ -124,7 +139,7 @@ def simulate_command(
                 **({"mass_model": mass} if mass is not None else {}),
             },
             context={"limits": cfg.limits},
-        ).refined(refine, cfg.limits)
+        ).refined(factor := refinement(refine, fidelity), cfg.limits)
         initial = InitialCondition(
             euler=parse_vector(euler, "--euler"),
             velocity=parse_vector(velocity, "--velocity"),
@@ -143,7 +158,10 @@ def simulate_command(
 
             writer = FlowWriter(vtk, spec.dx)
             options = RunOptions(
-                threads=cfg.cpu_threads, kernels=chosen, flow_every=every * refine, on_flow=writer
+                threads=cfg.cpu_threads,
+                kernels=chosen,
+                flow_every=round(every * factor),
+                on_flow=writer,
             )
         with progress("simulate") as report:
             traj = simulate(
@@ -274,7 +292,8 @@ def fidelity_command(
     library: str = typer.Option("natural5000", "--library", help="the natural library"),
     steps: int = typer.Option(10_000, "--steps", help="lattice steps (1e-4 s each)"),
     grid: int = typer.Option(41, "--grid", help="lattice edge in cells"),
-    refine: int = typer.Option(1, "--refine", min=1, help=REFINE_HELP),
+    refine: float = typer.Option(1.0, "--refine", min=1.0, help=REFINE_HELP),
+    fidelity: str | None = typer.Option(None, "--fidelity", help=FIDELITY_HELP),
     seeds: str | None = typer.Option(None, "--seeds", help="keys, default seed00,...,seed70"),
     mass: str | None = typer.Option(None, "--mass-model", help=MASS_MODEL_HELP),
     as_json: bool = typer.Option(False, "--json", help="print one JSON object"),
@@ -295,7 +314,7 @@ def fidelity_command(
                 **({"mass_model": mass} if mass is not None else {}),
             },
             context={"limits": cfg.limits},
-        ).refined(refine, cfg.limits)
+        ).refined(refinement(refine, fidelity), cfg.limits)
         keys = tuple(k.strip() for k in seeds.split(",")) if seeds else BASE_SEEDS
         summaries = run_fidelity(
             library, cfg.library_dirs, spec, out, keys, log=lambda m: typer.echo(m, err=True)
@@ -303,6 +322,7 @@ def fidelity_command(
         payload = {
             "out": str(out),
             "mass_model": spec.mass_model,
+            "lattice": {"grid": spec.grid, "dx": spec.dx, "dt": spec.dt, "steps": spec.steps},
             "seeds": [
                 asdict(s) | {"descent": s.descent_speed, "spin": s.spin_rate} for s in summaries
             ],

@@ -37,6 +37,7 @@ from shared.schemas import (
     LossSpec,
     SampleSpec,
     ShapeWeights,
+    SimulationSpec,
     TaskSpec,
     WeightMode,
 )
@@ -214,22 +215,34 @@ def reflight_alphas(spec: TaskSpec, count: int) -> list[InitialCondition]:
     return [sample_alpha(dist, rng) for _ in range(count)]
 
 
-def reflight_id(design: Design, index: int) -> str:
-    return f"reflight-{design.key}-{index}"
+REFLIGHT_TAG = "reflight"
+"""Prefix of the evaluation's flight ids."""
+
+VALIDATION_TAG = "validation"
+"""Prefix of the validation's flight ids (the same designs and α, another lattice)."""
+
+
+def reflight_id(design: Design, index: int, tag: str = REFLIGHT_TAG) -> str:
+    return f"{tag}-{design.key}-{index}"
 
 
 def reflight_specs(
-    spec: TaskSpec, designs: list[Design], alphas: list[InitialCondition]
+    spec: TaskSpec,
+    designs: list[Design],
+    alphas: list[InitialCondition],
+    simulation: SimulationSpec | None = None,
+    tag: str = REFLIGHT_TAG,
 ) -> list[SampleSpec]:
-    """One job payload per (distinct design, α)."""
+    """One job payload per (distinct design, α), on ``simulation`` (the task's own lattice
+    unless given)."""
     from shared.tasks import loss_spec_for, simulation_for
 
-    simulation = simulation_for(spec)
+    simulation = simulation or simulation_for(spec)
     loss: LossSpec = loss_spec_for(spec)
     out: dict[str, SampleSpec] = {}
     for design in designs:
         for j, alpha in enumerate(alphas):
-            sample_id = reflight_id(design, j)
+            sample_id = reflight_id(design, j, tag)
             out.setdefault(
                 sample_id,
                 SampleSpec(
@@ -267,10 +280,13 @@ def _statistics(losses: list[float], flown: int) -> dict[str, Any]:
 
 
 def design_losses(
-    design: Design, alphas: list[InitialCondition], flights: dict[str, Flight]
+    design: Design,
+    alphas: list[InitialCondition],
+    flights: dict[str, Flight],
+    tag: str = REFLIGHT_TAG,
 ) -> dict[str, Any]:
     """Mean and spread of one design's loss over its re-flights, and how many gave one."""
-    rows = [flights.get(reflight_id(design, j)) for j in range(len(alphas))]
+    rows = [flights.get(reflight_id(design, j, tag)) for j in range(len(alphas))]
     losses = [
         float(f.loss)
         for f in rows
@@ -280,7 +296,10 @@ def design_losses(
 
 
 def evaluation(
-    designs: list[Design], alphas: list[InitialCondition], flights: dict[str, Flight]
+    designs: list[Design],
+    alphas: list[InitialCondition],
+    flights: dict[str, Flight],
+    tag: str = REFLIGHT_TAG,
 ) -> dict[str, Any]:
     """Mean and spread of each design's loss over the re-flights; the best base; the change.
 
@@ -289,7 +308,7 @@ def evaluation(
     mean among the bases that finished every re-flight (among those that finished the most,
     when none did), so that a base is not crowned on the few launches it survived.
     """
-    table = {design.label: design_losses(design, alphas, flights) for design in designs}
+    table = {design.label: design_losses(design, alphas, flights, tag) for design in designs}
     bases = {k: v for k, v in table.items() if k.startswith("base:") and v["mean"] is not None}
     if bases:
         most = max(v["done"] for v in bases.values())
@@ -331,15 +350,26 @@ def evaluation_table(report: dict[str, Any]) -> str:
         spread = "–" if stats["spread"] is None else f"{stats['spread']:.3g}"
         return f"{label:24s} {mean:>12s} {spread:>11s} {stats['done']:>4d}/{stats['flights']}"
 
-    for label, stats in ev["designs"].items():
-        mark = " (best base)" if label == f"base:{ev['best_base']}" else ""
-        lines.append(row(label + mark, stats))
-    change = ev["relative_change"]
-    if change is not None:
+    def rows(ev: dict[str, Any]) -> None:
+        for label, stats in ev["designs"].items():
+            mark = " (best base)" if label == f"base:{ev['best_base']}" else ""
+            lines.append(row(label + mark, stats))
+        change = ev["relative_change"]
+        if change is not None:
+            lines.append(
+                f"optimised vs best base ({ev['best_base']}): {100 * change:+.1f} % change of "
+                "the mean loss (negative: better)"
+            )
+
+    rows(ev)
+    check = report.get("validation")
+    if check is not None:
+        grid, steps = check["lattice"]["grid"], check["lattice"]["steps"]
         lines.append(
-            f"optimised vs best base ({ev['best_base']}): {100 * change:+.1f} % change of the "
-            "mean loss (negative: better)"
+            f"validation at the {check['fidelity']!r} fidelity ({grid}³, {steps} steps), "
+            f"the first {check['reflights']} of the same α:"
         )
+        rows(check["evaluation"])
     return "\n".join(lines)
 
 
@@ -662,9 +692,12 @@ def run_study(
     backend: StudyBackend,
     *,
     reflights: int = REFLIGHTS,
+    validation: int | None = None,
     progress: Callable[[str], None] = lambda _: None,
 ) -> tuple[dict[str, Any], TaskOutcome, list[Design], dict[str, Flight]]:
-    """The design task, then the evaluation; the report (without files or wall time)."""
+    """The design task, then the evaluation, then (``validation``: how many of the same α)
+    the validation; the report (without files or wall time)."""
+    check_validation(validation, reflights)
     alphas = reflight_alphas(spec, reflights)
     progress(f"{experiment.name}: the design task ({spec.optimizer.iterations} iterations)")
     outcome = backend.run_task(spec)
@@ -699,4 +732,53 @@ def run_study(
     for key in ("start_loss", "best_base", "best_base_loss", "optimised_loss", "spread"):
         report[key] = ev[key]
     report["relative_change"] = ev["relative_change"]
+    if validation is not None:
+        report["validation"] = validate(spec, backend, designs, alphas[:validation], ev, progress)
     return report, outcome, designs, flights
+
+
+def check_validation(validation: int | None, reflights: int) -> None:
+    """InvalidInput unless ``validation`` (None: none) takes 1 to ``reflights`` α."""
+    if validation is not None and not 1 <= validation <= reflights:
+        raise InvalidInput(
+            f"--validate takes 1 to {reflights} of the evaluation's α, not {validation}"
+        )
+
+
+def validation_designs(designs: list[Design], ev: dict[str, Any]) -> list[Design]:
+    """The designs a study's claim rests on: the start, the best base and the optimised."""
+    wanted = {"start", f"base:{ev['best_base']}", "optimised"}
+    return [d for d in designs if d.label in wanted]
+
+
+def validate(
+    spec: TaskSpec,
+    backend: StudyBackend,
+    designs: list[Design],
+    alphas: list[InitialCondition],
+    ev: dict[str, Any],
+    progress: Callable[[str], None] = lambda _: None,
+) -> dict[str, Any]:
+    """The start, the best base and the optimised design flown again under ``alphas`` at
+    the validation fidelity (:data:`shared.sim.fidelities.VALIDATION`): does the gain
+    survive the finer lattice? Its flights are the study's too, so a restart keeps them."""
+    from shared.sim.fidelities import VALIDATION, get_fidelity
+    from shared.tasks import simulation_for
+
+    fidelity = get_fidelity(VALIDATION)
+    fine = fidelity.apply(simulation_for(spec))
+    chosen = validation_designs(designs, ev)
+    specs = reflight_specs(spec, chosen, alphas, fine, VALIDATION_TAG)
+    progress(
+        f"validation at the {fidelity.name!r} fidelity ({fine.grid}³, {fine.steps} steps): "
+        f"{len(chosen)} designs × {len(alphas)} α ({len(specs)} flights)"
+    )
+    flights = backend.fly(specs)
+    return {
+        "fidelity": fidelity.name,
+        "refine": fidelity.refine,
+        "lattice": {"grid": fine.grid, "dx": fine.dx, "dt": fine.dt, "steps": fine.steps},
+        "reflights": len(alphas),
+        "flights": len(specs),
+        "evaluation": evaluation(chosen, alphas, flights, VALIDATION_TAG),
+    }

@@ -219,23 +219,35 @@ class SimulationSpec(Contract):
         """grid³ × steps: the lattice updates one run of this spec performs."""
         return float(self.grid) ** 3 * self.steps
 
-    def refined(self, factor: int, limits: Any = None) -> SimulationSpec:
+    def refined(self, factor: float, limits: Any = None) -> SimulationSpec:
         """The same flight on a lattice ``factor`` times finer in space and time.
 
         The box, the seed's size, the flight's duration and the sampling times stay; dx and
         dt shrink together, so lattice velocities (the Mach number) stay too, while
-        τ − 0.5 grows by ``factor``. The cost grows by ``factor``⁴. ``limits`` as for
-        validation.
+        τ − 0.5 grows by ``factor``. The cost grows by ``factor``⁴. A factor that is not a
+        whole number (1.5: 41³ → 61³) must still give whole numbers of cell gaps, steps and
+        steps between samples. ``limits`` as for validation.
         """
-        if factor < 1:
-            raise InvalidInput(f"refinement factor {factor} must be a whole number ≥ 1")
+        if not (math.isfinite(factor) and factor >= 1):
+            raise InvalidInput(f"refinement factor {factor} must be at least 1")
+        counts = {
+            "grid": (self.grid - 1) * factor,
+            "steps": self.steps * factor,
+            "record_every": self.record_every * factor,
+        }
+        for name, value in counts.items():
+            if abs(value - round(value)) > 1e-9:
+                raise InvalidInput(
+                    f"refinement factor {factor} gives {value:g} for {name} "
+                    f"({getattr(self, name)} × {factor}); it must give a whole number"
+                )
         finer = self.model_dump() | {
-            "grid": (self.grid - 1) * factor + 1,
+            "grid": round(counts["grid"]) + 1,
             "dx": self.dx / factor,
             "dt": self.dt / factor,
             "cells_per_unit": self.cells_per_unit * factor,
-            "steps": self.steps * factor,
-            "record_every": self.record_every * factor,
+            "steps": round(counts["steps"]),
+            "record_every": round(counts["record_every"]),
         }
         return SimulationSpec.model_validate(finer, context={"limits": limits})
 

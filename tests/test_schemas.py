@@ -110,3 +110,26 @@ def test_a_refined_spec_is_the_same_flight_on_a_finer_lattice() -> None:
         base.refined(0)
     with pytest.raises(ValidationError, match="grid 81 exceeds"):
         base.refined(2, Limits(max_grid=64))
+    # a factor that is not whole still gives whole cells and steps, or is refused
+    half = base.refined(1.5)
+    assert (half.grid, half.steps, half.record_every) == (61, 1500, 75)
+    assert math.isclose(half.cells_per_unit * half.dx, base.cells_per_unit * base.dx)
+    with pytest.raises(InvalidInput, match=r"gives 53.2 for grid .* whole number"):
+        base.refined(1.33)
+    with pytest.raises(InvalidInput, match="must be at least 1"):
+        base.refined(float("nan"))
+
+
+def test_the_named_fidelities() -> None:
+    from shared.errors import UnknownKey
+    from shared.sim.fidelities import FIDELITIES, VALIDATION, get_fidelity
+
+    spec = SimulationSpec(steps=8000)
+    assert get_fidelity("optimise").apply(spec) == spec
+    fine = get_fidelity(VALIDATION).apply(spec)
+    assert (fine.grid, fine.steps, fine.mass_model) == (61, 12000, spec.mass_model)
+    # every fidelity takes the default lattice and the paper's 33³ of Sec. 9.5
+    for fidelity in FIDELITIES.values():
+        fidelity.apply(SimulationSpec(grid=33, steps=15000, record_every=150))
+    with pytest.raises(UnknownKey, match="known fidelities: optimise, validate"):
+        get_fidelity("fine")

@@ -50,7 +50,7 @@ bases: [single_wing, ribbon]
 mode: arbitrary
 weight_sum_max: 3
 initial_weights: {single_wing: 1, ribbon: 0}
-simulation: {grid: 16, dx: 0.015, cells_per_unit: 1.0, steps: 40, record_every: 10}
+simulation: {grid: 17, dx: 0.015, cells_per_unit: 1.0, steps: 40, record_every: 10}
 optimizer: {kind: zerograds, iterations: ITERATIONS, probes: 1, surrogate_steps: 10}
 """
 
@@ -250,6 +250,7 @@ def test_bad_input_exits_2_with_a_message(tmp_path: Path) -> None:
         (["spin", "--reflights", "0"], "--reflights must be at least 1"),
         (["spin", "--mode", "convex"], "--mode must be barycentric or arbitrary"),
         (["spin", "--column", "paper"], "unknown column 'paper'"),
+        (["spin", "--validate", "13"], "--validate takes 1 to 12 of the evaluation's α, not 13"),
         (["spin", "--api", "http://127.0.0.1:9"], "--api needs --token"),
         (["spin", "--api", "http://127.0.0.1:9", "--token", "t"], "cannot reach"),
     ):
@@ -289,6 +290,22 @@ def test_tiny_study_end_to_end(tmp_path: Path) -> None:
     # a second start on the finished study flies nothing again and reports the same table
     again = json.loads(_cli("spin", *args).stdout)  # type: ignore[attr-defined]
     assert again["task_id"] == report["task_id"] and again["evaluation"] == report["evaluation"]
+    # --validate: the start, the best base and the optimised design on the finer lattice
+    checked = json.loads(_cli("spin", *args, "--validate", "1").stdout)  # type: ignore[attr-defined]
+    assert checked["evaluation"] == report["evaluation"]
+    check = checked["validation"]
+    assert check["fidelity"] == "validate" and check["lattice"]["grid"] == 25
+    assert check["lattice"]["steps"] == 60 and check["reflights"] == 1
+    fine = check["evaluation"]["designs"]
+    assert set(fine) == {"start", f"base:{report['best_base']}", "optimised"}
+    assert all(v["flights"] == 1 for v in fine.values())
+    with sqlite3.connect(out / "study.db") as con:
+        ids = [r[0] for r in con.execute("SELECT id FROM samples WHERE id LIKE 'validation-%'")]
+    assert 1 <= len(ids) <= 3  # designs of the same shape share their flight
+    assert (
+        "validation at the 'validate' fidelity (25³, 60 steps)"
+        in (out / "reevaluation.txt").read_text()
+    )
 
 
 def _rows(db: Path) -> dict[str, tuple[str, float | None]]:

@@ -87,6 +87,23 @@ def test_simulate_refined_flies_the_same_time_on_a_finer_lattice(tmp_path: Path)
     assert bad.exit_code == 2 and "--refine" in bad.output
 
 
+def test_simulate_at_the_validation_fidelity(tmp_path: Path) -> None:
+    mesh = tmp_path / "disk.ply"
+    save_mesh(flat_disk(1.2), mesh)
+    out = str(tmp_path / "t.npz")
+    common = ["simulate", "--mesh", str(mesh), "--steps", "20", "--out", out]
+    result = runner.invoke(app, [*common, "--grid", "15", "--fidelity", "validate", "--json"])
+    assert result.exit_code == 0, result.output
+    assert json.loads(result.stdout)["steps"] == 30  # 1.5× finer in time as in space
+    for extra, message in (
+        (["--grid", "15", "--fidelity", "fine"], "unknown fidelity 'fine'"),
+        (["--grid", "15", "--fidelity", "validate", "--refine", "2"], "not both"),
+        (["--grid", "14", "--fidelity", "validate"], "it must give a whole number"),
+    ):
+        bad = runner.invoke(app, [*common, *extra])
+        assert bad.exit_code == 2 and message in bad.output, (extra, bad.output)
+
+
 def test_simulate_with_a_vein_flies_a_different_body(tmp_path: Path) -> None:
     from shared.shapes.procedural import procedural_targets
 
