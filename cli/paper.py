@@ -57,7 +57,7 @@ class PoolStudy:
         self.path.write_text(json.dumps(self.state, indent=1))
 
     def run_task(self, spec: TaskSpec) -> Any:
-        from services.paper import HistoryPoint, TaskOutcome
+        from services.paper import HistoryPoint, TaskOutcome, as_current
         from shared.schemas import ShapeWeights
 
         wanted = spec.model_dump(mode="json")
@@ -66,7 +66,7 @@ class PoolStudy:
             task_id = self._http("POST", "/tasks", wanted)["task_id"]
             self.state.update(task_id=task_id, spec=wanted)
             self._save()
-        elif self.state.get("spec") != wanted:
+        elif as_current(self.state.get("spec")) != wanted:
             raise Conflict(
                 "the study folder follows a pool task of another spec: give another --out"
             )

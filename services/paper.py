@@ -559,6 +559,16 @@ def study_lock(out: Path) -> Iterator[None]:
             fcntl.flock(handle, fcntl.LOCK_UN)
 
 
+def as_current(stored: Any) -> dict[str, Any] | None:
+    """A stored task spec as this version writes it (fields added since take their
+    defaults), so that a study an earlier version started is still found; None where it is
+    no valid spec any more."""
+    try:
+        return TaskSpec.model_validate(stored).model_dump(mode="json")
+    except ValueError:
+        return None
+
+
 class EmbeddedStudy:
     """A study's jobs in this process: its own SQLite store in the study folder, the
     coordinator and the inline executor (as ``samara run``), re-flights through ``runner``.
@@ -602,7 +612,7 @@ class EmbeddedStudy:
             rows, _ = tasks.list_tasks(s, STUDY_OWNER, limit=10)
         wanted = spec.model_dump(mode="json")
         for row in rows:
-            if row.spec == wanted:
+            if as_current(row.spec) == wanted:
                 return str(row.id)
         if rows:
             raise Conflict(

@@ -21,6 +21,7 @@ from services.paper import (
     PAPER_TASKS,
     Design,
     Flight,
+    as_current,
     evaluation,
     get_column,
     get_experiment,
@@ -128,6 +129,14 @@ def test_the_reproduction_column_sets_the_public_codes_masses_and_nothing_else()
     assert boomerang.simulation is not None and boomerang.simulation.mass_model == "paper"
     with pytest.raises(UnknownKey, match="known columns: samara, reproduction"):
         get_column("paper")
+
+
+def test_a_spec_stored_by_an_earlier_version_is_found_again() -> None:
+    wanted = study_task(get_experiment("spin")).model_dump(mode="json")
+    older = json.loads(json.dumps(wanted))
+    del older["simulation"]["mass_model"]  # a field added since: it takes its default
+    assert as_current(older) == wanted
+    assert as_current({"kind": "glide"}) is None
 
 
 def test_weight_sum_cap_is_per_task() -> None:
