@@ -35,6 +35,9 @@ REFINE_HELP = "run the same flight on a lattice K times finer in space and time 
 """Help of ``--refine``: --grid, --steps and --every count cells and steps at the default
 resolution; the run uses K times as many."""
 
+POSITIVITY_HELP = "limit the stress where a distribution would go negative (docs/fidelity.md §6)"
+"""Help of ``--positivity`` (``SimulationSpec.positivity``)."""
+
 FIDELITY_HELP = "a named lattice: optimise (the spec's own) or validate (1.5× finer)"
 """Help of ``--fidelity`` (``shared.sim.fidelities``)."""
 
@@ -106,6 +109,7 @@ def simulate_command(
         None, "--vein-fraction", help="share of the shell's mass on the --vein edge (0.3)"
     ),
     mass: str | None = typer.Option(None, "--mass-model", help=MASS_MODEL_HELP),
+    positivity: bool = typer.Option(False, "--positivity", help=POSITIVITY_HELP),
     euler: str | None = typer.Option(None, "--euler", help="Euler angles a,b,c (rad)"),
     velocity: str | None = typer.Option(None, "--velocity", help="launch velocity x,y,z (m/s)"),
     angular_momentum: str | None = typer.Option(
@@ -137,6 +141,7 @@ def simulate_command(
                 "record_every": max(1, min(100, steps // 10)),
                 "vein_fraction": vein_fraction or 0.0,
                 **({"mass_model": mass} if mass is not None else {}),
+                "positivity": positivity,
             },
             context={"limits": cfg.limits},
         ).refined(factor := refinement(refine, fidelity), cfg.limits)
@@ -185,6 +190,7 @@ def simulate_command(
             "flow_frames": [str(p) for p in writer.written] if writer else [],
             "vein": {"edge": vein_edge, "fraction": vein_fraction} if vein_edge else None,
             "mass_model": describe_mass_model(model, spec),
+            "positivity": spec.positivity,
             "steps": int(traj.diagnostics["steps"]),
             "final_position": traj.final_position,
             "final_velocity": traj.velocity[-1],
@@ -296,6 +302,7 @@ def fidelity_command(
     fidelity: str | None = typer.Option(None, "--fidelity", help=FIDELITY_HELP),
     seeds: str | None = typer.Option(None, "--seeds", help="keys, default seed00,...,seed70"),
     mass: str | None = typer.Option(None, "--mass-model", help=MASS_MODEL_HELP),
+    positivity: bool = typer.Option(False, "--positivity", help=POSITIVITY_HELP),
     as_json: bool = typer.Option(False, "--json", help="print one JSON object"),
 ) -> None:
     """The 8 base natural seeds released from rest: descent, spin, motion pattern."""
@@ -312,6 +319,7 @@ def fidelity_command(
                 "steps": steps,
                 "record_every": max(1, min(50, steps // 20)),
                 **({"mass_model": mass} if mass is not None else {}),
+                "positivity": positivity,
             },
             context={"limits": cfg.limits},
         ).refined(refinement(refine, fidelity), cfg.limits)
@@ -323,6 +331,7 @@ def fidelity_command(
             "out": str(out),
             "mass_model": spec.mass_model,
             "lattice": {"grid": spec.grid, "dx": spec.dx, "dt": spec.dt, "steps": spec.steps},
+            "positivity": spec.positivity,
             "seeds": [
                 asdict(s) | {"descent": s.descent_speed, "spin": s.spin_rate} for s in summaries
             ],

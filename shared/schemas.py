@@ -181,6 +181,12 @@ class SimulationSpec(Contract):
         description="Smagorinsky constant of the lattice's subgrid eddy viscosity (0: none, "
         "the molecular viscosity everywhere; docs/fidelity.md §6)",
     )
+    positivity: bool = Field(
+        False,
+        description="positivity limiter: scale a cell's non-equilibrium stress down where a "
+        "distribution rebuilt from it would be negative (no effect where none would be; "
+        "docs/fidelity.md §6)",
+    )
     mass_model: str = Field(
         "shell",
         description="how the mass is spread over the shape: shell, paper or natural "

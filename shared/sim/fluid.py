@@ -45,9 +45,12 @@ class Fluid(ABC):
         storage: Storage = "mixed16",
         periodic: bool = False,
         smagorinsky: float = 0.0,
+        positivity: bool = False,
     ) -> None:
         self.n, self.batch, self.tau = int(n), int(batch), float(tau)
         self.smag = float(smagorinsky) ** 2
+        self.positivity = bool(positivity)
+        """Apply the positivity limiter in the collision (docs/fidelity.md §6)."""
         self.storage: Storage = storage
         self.periodic = bool(periodic)
         self.layout = StorageLayout(storage)

@@ -166,6 +166,7 @@ class _BatchRun:
             tau=self.units.tau(spec.viscosity),
             storage=opts.storage,
             smagorinsky=spec.smagorinsky,
+            positivity=spec.positivity,
         )
         self.fluid.set_params(self.params)
         self.fluid.fill_uniform()

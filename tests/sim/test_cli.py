@@ -92,9 +92,12 @@ def test_simulate_at_the_validation_fidelity(tmp_path: Path) -> None:
     save_mesh(flat_disk(1.2), mesh)
     out = str(tmp_path / "t.npz")
     common = ["simulate", "--mesh", str(mesh), "--steps", "20", "--out", out]
-    result = runner.invoke(app, [*common, "--grid", "15", "--fidelity", "validate", "--json"])
+    result = runner.invoke(
+        app, [*common, "--grid", "15", "--fidelity", "validate", "--positivity", "--json"]
+    )
     assert result.exit_code == 0, result.output
-    assert json.loads(result.stdout)["steps"] == 30  # 1.5× finer in time as in space
+    payload = json.loads(result.stdout)
+    assert payload["steps"] == 30 and payload["positivity"] is True  # 1.5× finer in time too
     for extra, message in (
         (["--grid", "15", "--fidelity", "fine"], "unknown fidelity 'fine'"),
         (["--grid", "15", "--fidelity", "validate", "--refine", "2"], "not both"),

@@ -101,6 +101,72 @@ def test_taylor_green_at_the_flight_settings_decays_at_the_molecular_rate(kernel
     assert rate == pytest.approx(2 * nu * (2 * k**2), rel=0.05)
 
 
+def _distributions(fluid: object) -> np.ndarray:
+    """(B, n, n, n, 27) f_i rebuilt from the stored moments, as the streaming rebuilds them:
+    the third-order equilibrium at v* plus 4.5 w_i H2(c_i):P."""
+    rho, v = fluid.macroscopic()  # type: ignore[attr-defined]
+    p = fluid.second_order().astype(np.float64)  # type: ignore[attr-defined]
+    rows = [[0, 3, 4], [3, 1, 5], [4, 5, 2]]
+    stress = p[..., rows]  # (…, 3, 3) symmetric
+    c = np.asarray(VELOCITIES, np.float64)
+    h2 = np.einsum("ia,ib->iab", c, c) - np.eye(3) / 3
+    f_neq = 4.5 * np.asarray(WEIGHTS) * np.einsum("iab,...ab->...i", h2, stress)
+    return equilibrium(rho.astype(np.float64), v.astype(np.float64)) + f_neq
+
+
+def _shear_layers(fluid: object, speed: float) -> None:
+    n = fluid.n  # type: ignore[attr-defined]
+    u = np.zeros((1, n, n, n, 3))
+    u[:, :, : n // 2, :, 0] = speed  # two sharp layers in the periodic box: y = 0 and n/2
+    u[:, :, n // 2 :, :, 0] = -speed
+    fluid.set_macroscopic(np.ones((1, n, n, n)), u)  # type: ignore[attr-defined]
+
+
+def test_the_positivity_limiter_keeps_every_distribution_non_negative(kernels: str) -> None:
+    """Two velocity jumps of ±0.2 lattice (Mach 0.35) at the flight τ: without the limiter
+    the first collision leaves negative f_i in the jump; with it none, and the stress it
+    takes away damps the layers a little."""
+    from shared.schemas import SimulationSpec
+    from shared.sim.fluid import make_fluid
+    from shared.sim.units import LatticeUnits
+
+    spec = SimulationSpec()
+    tau = LatticeUnits.from_spec(spec).tau(spec.viscosity)
+    lowest, fastest = {}, {}
+    for limited in (False, True):
+        fluid = make_fluid(16, 1, kernels=kernels, tau=tau, periodic=True, positivity=limited)
+        _shear_layers(fluid, 0.2)
+        mins = []
+        for _ in range(20):
+            fluid.step()
+            mins.append(float(_distributions(fluid).min()))
+        lowest[limited] = min(mins)
+        fastest[limited] = float(fluid.health()[0, 2])
+    assert lowest[False] < 0 < lowest[True]
+    assert fastest[True] < fastest[False]
+
+
+def test_the_positivity_limiter_leaves_smooth_flow_untouched(kernels: str) -> None:
+    """The flight-settings Taylor–Green vortex with and without the limiter: the same bits
+    at every step, because no rebuilt f_i comes near zero."""
+    from shared.schemas import SimulationSpec
+    from shared.sim.fluid import make_fluid
+    from shared.sim.units import LatticeUnits
+
+    spec = SimulationSpec()
+    tau = LatticeUnits.from_spec(spec).tau(spec.viscosity)
+    states = []
+    for limited in (False, True):
+        fluid = make_fluid(16, 1, kernels=kernels, tau=tau, periodic=True, positivity=limited)
+        rho, u, _ = _taylor_green(16, 0.02)
+        fluid.set_macroscopic(rho, u)
+        for _ in range(300):
+            fluid.step()
+        states.append((fluid.macroscopic()[1], fluid.second_order()))
+    np.testing.assert_array_equal(states[0][0], states[1][0])
+    np.testing.assert_array_equal(states[0][1], states[1][1])
+
+
 def test_empty_translating_domain_stays_uniform(kernels: str) -> None:
     """The frame accelerates (−ρa on the air) and the far field follows: no gradients."""
     from shared.sim.fluid import PARAMS_WIDTH, make_fluid

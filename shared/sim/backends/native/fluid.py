@@ -23,6 +23,7 @@ class NativeFluid(Fluid):
             self.n,
             self.tau,
             self.smag,
+            self.positivity,
             self.p_scale,
             self.storage == "mixed16",
             self.periodic,

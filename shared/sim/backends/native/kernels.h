@@ -8,18 +8,20 @@ int samara_lbm_velocity(int i, int *out);
 int samara_lbm_health(int nb, int cells, const float *m32, double *out);
 int samara_lbm_stream_f16(int nb, int n, const float *src32, const _Float16 *src16, float *dst32,
                           _Float16 *dst16, const float *params, float tau, float smag,
-                          float p_scale, int periodic, int threads);
+                          int positivity, float p_scale, int periodic, int threads);
 int samara_lbm_stream_f32(int nb, int n, const float *src32, const float *src16, float *dst32,
-                          float *dst16, const float *params, float tau, float smag, float p_scale,
-                          int periodic, int threads);
+                          float *dst16, const float *params, float tau, float smag,
+                          int positivity, float p_scale, int periodic, int threads);
 int samara_lbm_walls_f16(int nb, int n, const float *src32, const _Float16 *src16, float *dst32,
                          _Float16 *dst16, const float *params, int n_slots, const int *slot_cell,
                          const int *slot_mask, const float *slot_q, float tau, float smag,
-                         float p_scale, int periodic, int threads, double *wall_load);
+                         int positivity, float p_scale, int periodic, int threads,
+                         double *wall_load);
 int samara_lbm_walls_f32(int nb, int n, const float *src32, const float *src16, float *dst32,
                          float *dst16, const float *params, int n_slots, const int *slot_cell,
                          const int *slot_mask, const float *slot_q, float tau, float smag,
-                         float p_scale, int periodic, int threads, double *wall_load);
+                         int positivity, float p_scale, int periodic, int threads,
+                         double *wall_load);
 
 /* The cut-link kernel's buffers, kept from call to call (samara_cut_work_new/free). */
 typedef struct samara_cut_work samara_cut_work;

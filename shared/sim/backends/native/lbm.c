@@ -84,10 +84,29 @@ static inline void accumulate_pair(int cx, int cy, int cz, float s, float d, flo
     if (cy && cz) m[9] += cy * cz > 0 ? s : -s;
 }
 
-/* Regularised collision with Guo forcing of body acceleration g and a Smagorinsky τ;
- * out: ρ, v*x, v*y, v*z, then P (unscaled). Same formulas as _collide_store in Taichi. */
+/* The positivity limiter: the share of the post-collision stress P a cell keeps so that
+ * every f_i rebuilt from (ρ, v*, P) stays non-negative (1 wherever that already holds, so
+ * resolved flow is untouched to the bit). Conservative and cheap, two bounds instead of 27
+ * rebuilds: |4.5 H2(c_i):P| is at most POS_H2 |P| (the largest Frobenius norm of
+ * H2 = c c − I/3 is √66/3, at the corners); the third-order equilibrium polynomial of
+ * e = c_i·v* grows with e below Mach 1, so it is least at e = −s, s = |v*|₁ (the
+ * velocity against v* component by component). P is scaled down where the first bound
+ * exceeds ρ times the second. Same formulas as _positive_share in Taichi. */
+#define POS_H2 12.186058f /* 4.5 · √66 / 3 */
+static inline float positive_share(float r, float vx, float vy, float vz, const float *p) {
+    const float v2 = vx * vx + vy * vy + vz * vz, s = fabsf(vx) + fabsf(vy) + fabsf(vz);
+    const float poly = 1.0f - s * (3.0f - s * (4.5f - 4.5f * s)) - v2 * (1.5f - 4.5f * s);
+    const float room = r * fmaxf(poly, 0.0f);
+    const float pn = POS_H2 * sqrtf(p[0] * p[0] + p[1] * p[1] + p[2] * p[2] +
+                                    2.0f * (p[3] * p[3] + p[4] * p[4] + p[5] * p[5]));
+    return pn > room ? room / pn : 1.0f;
+}
+
+/* Regularised collision with Guo forcing of body acceleration g, a Smagorinsky τ and, when
+ * positivity is set, the positivity limiter; out: ρ, v*x, v*y, v*z, then P (unscaled).
+ * Same formulas as _collide_store in Taichi. */
 static inline void collide(const float *m, float gx, float gy, float gz, float tau, float smag,
-                           float *out) {
+                           int positivity, float *out) {
     float r = m[0], inv = 1.0f / r;
     float fx = r * gx, fy = r * gy, fz = r * gz;
     float ux = (m[1] + 0.5f * fx) * inv, uy = (m[2] + 0.5f * fy) * inv;
@@ -115,12 +134,10 @@ static inline void collide(const float *m, float gx, float gy, float gz, float t
     out[1] = vx;
     out[2] = vy;
     out[3] = vz;
-    out[4] = axx - r * vx * vx;
-    out[5] = ayy - r * vy * vy;
-    out[6] = azz - r * vz * vz;
-    out[7] = axy - r * vx * vy;
-    out[8] = axz - r * vx * vz;
-    out[9] = ayz - r * vy * vz;
+    float p[6] = {axx - r * vx * vx, ayy - r * vy * vy, azz - r * vz * vz,
+                  axy - r * vx * vy, axz - r * vx * vz, ayz - r * vy * vz};
+    const float keep = positivity ? positive_share(r, vx, vy, vz, p) : 1.0f;
+    for (int k = 0; k < 6; k++) out[4 + k] = keep * p[k];
 }
 
 /* Rows of second-order moments between storage and float, scaled: d = s · scale. gcc 12

@@ -53,7 +53,7 @@ static inline void NAME(store_row)(PTYPE *d16, size_t total, size_t base, const 
 /* Every cell of every simulation as if no wall were anywhere (walls: samara_lbm_walls). */
 int NAME(samara_lbm_stream)(int nb, int n, const float *src32, const PTYPE *src16, float *dst32,
                             PTYPE *dst16, const float *params, float tau, float smag,
-                            float p_scale, int periodic, int threads) {
+                            int positivity, float p_scale, int periodic, int threads) {
     const size_t total = (size_t)nb * n * n * n;
     /* The z loop runs over whole vectors: npad lanes, the ones past n computed on far-field
      * padding and dropped; a scalar remainder loop would cost as much as a vector pass. */
@@ -125,7 +125,7 @@ int NAME(samara_lbm_stream)(int nb, int n, const float *src32, const PTYPE *src1
 #undef PAIR
 #undef PULL
                         float o[10];
-                        collide(m, gx, gy, gz, tau, smag, o);
+                        collide(m, gx, gy, gz, tau, smag, positivity, o);
                         for (int k = 0; k < 10; k++) orow[k * npad + z] = o[k];
                     }
                 }
@@ -163,7 +163,8 @@ static inline void NAME(moments_at)(const float *s32, const PTYPE *s16, size_t t
 int NAME(samara_lbm_walls)(int nb, int n, const float *src32, const PTYPE *src16, float *dst32,
                            PTYPE *dst16, const float *params, int n_slots, const int *slot_cell,
                            const int *slot_mask, const float *slot_q, float tau, float smag,
-                           float p_scale, int periodic, int threads, double *wall_load) {
+                           int positivity, float p_scale, int periodic, int threads,
+                           double *wall_load) {
     const size_t total = (size_t)nb * n * n * n;
     const float p_inv = 1.0f / p_scale;
     float *loads = malloc((size_t)(n_slots > 0 ? n_slots : 1) * 6 * sizeof(float));
@@ -212,7 +213,7 @@ int NAME(samara_lbm_walls)(int nb, int n, const float *src32, const PTYPE *src16
             accumulate_pair(cx, cy, cz, f, f, m);
         }
         float o[10];
-        collide(m, gx, gy, gz, tau, smag, o);
+        collide(m, gx, gy, gz, tau, smag, positivity, o);
         NAME(store)(dst32, dst16, total, (((size_t)b * n + x) * n + y) * n + z, o, p_scale);
         for (int k = 0; k < 6; k++) loads[6 * s + k] = load[k];
     }

@@ -37,11 +37,12 @@ _ptr, _i32, _f32 = ctypes.c_void_p, ctypes.c_int, ctypes.c_float
 def _declare(lib: ctypes.CDLL) -> None:
     for sfx in ("f16", "f32"):
         fn = getattr(lib, f"samara_lbm_stream_{sfx}")
-        fn.argtypes = [_i32, _i32, _ptr, _ptr, _ptr, _ptr, _ptr, _f32, _f32, _f32, _i32, _i32]
+        fn.argtypes = [_i32, _i32, _ptr, _ptr, _ptr, _ptr, _ptr, _f32, _f32, _i32, _f32, _i32]
+        fn.argtypes += [_i32]
         fn.restype = _i32
         fn = getattr(lib, f"samara_lbm_walls_{sfx}")
         fn.argtypes = [_i32, _i32, _ptr, _ptr, _ptr, _ptr, _ptr, _i32, _ptr, _ptr, _ptr]
-        fn.argtypes += [_f32, _f32, _f32, _i32, _i32, _ptr]
+        fn.argtypes += [_f32, _f32, _i32, _f32, _i32, _i32, _ptr]
         fn.restype = _i32
     lib.samara_lbm_health.argtypes = [_i32, _i32, _ptr, _ptr]
     lib.samara_lbm_velocity.argtypes = [_i32, _ptr]
@@ -108,12 +109,14 @@ class LatticeArgs:
         n: int,
         tau: float,
         smag: float,
+        positivity: bool,
         p_scale: float,
         half: bool,
         periodic: bool,
         threads: int | None,
     ) -> None:
         self.batch, self.n, self.tau, self.smag, self.p_scale = batch, n, tau, smag, p_scale
+        self.positivity = int(positivity)
         self.p_dtype: type = np.float16 if half else np.float32
         self.periodic, self.threads = int(periodic), int(threads or 0)
         self.total = batch * n**3
@@ -146,6 +149,7 @@ class LatticeArgs:
             *bound,
             self.tau,
             self.smag,
+            self.positivity,
             self.p_scale,
             self.periodic,
             self.threads,
@@ -170,6 +174,7 @@ class LatticeArgs:
             _p(slot_q, np.float32, 27 * n_slots),
             self.tau,
             self.smag,
+            self.positivity,
             self.p_scale,
             self.periodic,
             self.threads,

@@ -54,7 +54,7 @@ class TaichiFluid(Fluid):
         walls = cuts if cuts is not None else _no_cuts(self.batch, self.n)
         src, dst = self.current, 1 - self.current
         arrays = (self._m32[src], self._m16[src], self._m32[dst], self._m16[dst], self.params)
-        common = (self.tau, self.smag, self.p_scale)
+        common = (self.tau, self.smag, int(self.positivity), self.p_scale)
         stream.stream_bulk(*arrays, self.batch, self.n, *common, self._p_dtype)
         stream.stream_border(
             *arrays,

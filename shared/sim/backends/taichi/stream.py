@@ -23,6 +23,8 @@ Array arguments (B simulations of n³ cells, lattice units):
 - ``wall_load``: (B, 6) int64: force and torque on the body, fixed point (FORCE_SCALE)
 """
 
+import math
+
 import taichi as ti
 
 from shared.sim.lattice import OPPOSITE, VELOCITIES, WEIGHTS
@@ -112,6 +114,30 @@ def _accumulate(i: ti.template(), f, m: ti.template()):
         m[9] += ti.static(float(cy * cz)) * f
 
 
+POSITIVITY_H2 = 4.5 * math.sqrt(66.0) / 3.0
+"""Bound of |4.5 H2(c_i):P| / |P| over the 27 velocities (the corners' √66/3, times 4.5)."""
+
+
+@ti.func
+def _positive_share(r, vx, vy, vz, p):
+    """The share of the post-collision stress ``p`` (xx, yy, zz, xy, xz, yz) a cell keeps
+    so that every f_i rebuilt from (ρ, v*, P) stays non-negative: 1 wherever that already
+    holds. Two bounds instead of 27 rebuilds: |4.5 H2(c_i):P| ≤ POSITIVITY_H2 |P|, and the
+    third-order equilibrium polynomial, increasing in e = c_i·v* below Mach 1, is least at
+    e = −|v*|₁."""
+    v2 = vx * vx + vy * vy + vz * vz
+    s = ti.abs(vx) + ti.abs(vy) + ti.abs(vz)
+    poly = 1.0 - s * (3.0 - s * (4.5 - 4.5 * s)) - v2 * (1.5 - 4.5 * s)
+    room = r * ti.max(poly, 0.0)
+    pn = POSITIVITY_H2 * ti.sqrt(
+        p[0] * p[0] + p[1] * p[1] + p[2] * p[2] + 2.0 * (p[3] * p[3] + p[4] * p[4] + p[5] * p[5])
+    )
+    keep = 1.0
+    if pn > room:
+        keep = room / pn
+    return keep
+
+
 @ti.func
 def _collide_store(
     m: ti.template(),
@@ -120,6 +146,7 @@ def _collide_store(
     gz,
     tau,
     smag,
+    positivity,
     dst32: ti.template(),
     dst16: ti.template(),
     c,
@@ -129,7 +156,8 @@ def _collide_store(
     """Regularised collision of raw moments m with body acceleration g; store the result.
 
     The relaxation time is τ plus a Smagorinsky eddy part from the local non-equilibrium
-    stress (Hou et al. 1996): τ_eff = (τ + sqrt(τ² + 18·√2·C²·|Π_neq|/ρ)) / 2, C² = smag.
+    stress (Hou et al. 1996): τ_eff = (τ + sqrt(τ² + 18·√2·C²·|Π_neq|/ρ)) / 2, C² = smag;
+    with ``positivity`` non-zero the stored P is scaled by :func:`_positive_share`.
     """
     r = m[0]
     inv = 1.0 / r
@@ -161,17 +189,26 @@ def _collide_store(
     vx = ux + 0.5 * gx
     vy = uy + 0.5 * gy
     vz = uz + 0.5 * gz
+    p = ti.Vector(
+        [
+            axx - r * vx * vx,
+            ayy - r * vy * vy,
+            azz - r * vz * vz,
+            axy - r * vx * vy,
+            axz - r * vx * vz,
+            ayz - r * vy * vz,
+        ]
+    )
+    keep = 1.0
+    if positivity != 0:
+        keep = _positive_share(r, vx, vy, vz, p)
     total = dst32.shape[0] // 4
     dst32[c] = r
     dst32[total + c] = vx
     dst32[2 * total + c] = vy
     dst32[3 * total + c] = vz
-    dst16[c] = ti.cast((axx - r * vx * vx) * p_scale, p_dtype)
-    dst16[total + c] = ti.cast((ayy - r * vy * vy) * p_scale, p_dtype)
-    dst16[2 * total + c] = ti.cast((azz - r * vz * vz) * p_scale, p_dtype)
-    dst16[3 * total + c] = ti.cast((axy - r * vx * vy) * p_scale, p_dtype)
-    dst16[4 * total + c] = ti.cast((axz - r * vx * vz) * p_scale, p_dtype)
-    dst16[5 * total + c] = ti.cast((ayz - r * vy * vz) * p_scale, p_dtype)
+    for k in ti.static(range(6)):
+        dst16[k * total + c] = ti.cast(keep * p[k] * p_scale, p_dtype)
 
 
 @ti.func
@@ -202,6 +239,7 @@ def _general_cell(
     n,
     tau,
     smag,
+    positivity,
     p_inv,
     p_scale,
     periodic: ti.template(),
@@ -267,7 +305,7 @@ def _general_cell(
     if s >= 0:
         for k in ti.static(range(6)):
             ti.atomic_add(wall_load[b, k], ti.cast(load[k] * FORCE_SCALE, ti.i64))
-    _collide_store(m, gx, gy, gz, tau, smag, dst32, dst16, c, p_scale, p_dtype)
+    _collide_store(m, gx, gy, gz, tau, smag, positivity, dst32, dst16, c, p_scale, p_dtype)
 
 
 @ti.kernel
@@ -281,6 +319,7 @@ def stream_bulk(
     n: ti.i32,
     tau: ti.f32,
     smag: ti.f32,
+    positivity: ti.i32,
     p_scale: ti.f32,
     p_dtype: ti.template(),
 ):
@@ -310,7 +349,7 @@ def stream_bulk(
                     i, r, vx, vy, vz, vx * vx + vy * vy + vz * vz, pxx, pyy, pzz, pxy, pxz, pyz
                 )
                 _accumulate(i, f, m)
-            _collide_store(m, gx, gy, gz, tau, smag, dst32, dst16, c, p_scale, p_dtype)
+            _collide_store(m, gx, gy, gz, tau, smag, positivity, dst32, dst16, c, p_scale, p_dtype)
 
 
 @ti.kernel
@@ -328,6 +367,7 @@ def stream_border(
     n: ti.i32,
     tau: ti.f32,
     smag: ti.f32,
+    positivity: ti.i32,
     p_scale: ti.f32,
     periodic: ti.template(),
     p_dtype: ti.template(),
@@ -358,6 +398,7 @@ def stream_border(
                 n,
                 tau,
                 smag,
+                positivity,
                 p_inv,
                 p_scale,
                 periodic,
@@ -380,6 +421,7 @@ def stream_cut(
     n: ti.i32,
     tau: ti.f32,
     smag: ti.f32,
+    positivity: ti.i32,
     p_scale: ti.f32,
     p_dtype: ti.template(),
 ):
@@ -406,6 +448,7 @@ def stream_cut(
                 n,
                 tau,
                 smag,
+                positivity,
                 p_inv,
                 p_scale,
                 False,
