@@ -91,22 +91,43 @@ static inline void accumulate_pair(int cx, int cy, int cz, float s, float d, flo
  * H2 = c c − I/3 is √66/3, at the corners); the third-order equilibrium polynomial of
  * e = c_i·v* grows with e below Mach 1, so it is least at e = −s, s = |v*|₁ (the
  * velocity against v* component by component). P is scaled down where the first bound
- * exceeds ρ times the second. Same formulas as _positive_share in Taichi. */
+ * exceeds ρ times the second. Same formulas as _positive_share in Taichi. Kept out of
+ * collide(): inside the stream loop its extra arithmetic made gcc give up vectorising. */
 #define POS_H2 12.186058f /* 4.5 · √66 / 3 */
-static inline float positive_share(float r, float vx, float vy, float vz, const float *p) {
+static inline float positive_share(
+    float r, float vx, float vy, float vz, float pxx, float pyy, float pzz, float pxy, float pxz,
+    float pyz) {
     const float v2 = vx * vx + vy * vy + vz * vz, s = fabsf(vx) + fabsf(vy) + fabsf(vz);
     const float poly = 1.0f - s * (3.0f - s * (4.5f - 4.5f * s)) - v2 * (1.5f - 4.5f * s);
     const float room = r * fmaxf(poly, 0.0f);
-    const float pn = POS_H2 * sqrtf(p[0] * p[0] + p[1] * p[1] + p[2] * p[2] +
-                                    2.0f * (p[3] * p[3] + p[4] * p[4] + p[5] * p[5]));
-    return pn > room ? room / pn : 1.0f;
+    const float pn = POS_H2 * sqrtf(pxx * pxx + pyy * pyy + pzz * pzz +
+                                    2.0f * (pxy * pxy + pxz * pxz + pyz * pyz));
+    return fminf(1.0f, room / fmaxf(pn, 1e-30f));
 }
 
-/* Regularised collision with Guo forcing of body acceleration g, a Smagorinsky τ and, when
- * positivity is set, the positivity limiter; out: ρ, v*x, v*y, v*z, then P (unscaled).
- * Same formulas as _collide_store in Taichi. */
+/* o (ρ, v*, P as collide() writes it) with P scaled by positive_share. */
+static inline void limit_positive(float *o) {
+    const float keep = positive_share(o[0], o[1], o[2], o[3], o[4], o[5], o[6], o[7], o[8], o[9]);
+    for (int k = 4; k < 10; k++) o[k] *= keep;
+}
+
+/* The same over a row of results stored component-major with stride npad (orow). */
+static inline void limit_positive_row(float *orow, int npad) {
+#pragma GCC ivdep
+    for (int z = 0; z < npad; z++) {
+        const float keep = positive_share(orow[z], orow[npad + z], orow[2 * npad + z],
+                                          orow[3 * npad + z], orow[4 * npad + z],
+                                          orow[5 * npad + z], orow[6 * npad + z],
+                                          orow[7 * npad + z], orow[8 * npad + z],
+                                          orow[9 * npad + z]);
+        for (int k = 4; k < 10; k++) orow[k * npad + z] *= keep;
+    }
+}
+
+/* Regularised collision with Guo forcing of body acceleration g and a Smagorinsky τ;
+ * out: ρ, v*x, v*y, v*z, then P (unscaled). Same formulas as _collide_store in Taichi. */
 static inline void collide(const float *m, float gx, float gy, float gz, float tau, float smag,
-                           int positivity, float *out) {
+                           float *out) {
     float r = m[0], inv = 1.0f / r;
     float fx = r * gx, fy = r * gy, fz = r * gz;
     float ux = (m[1] + 0.5f * fx) * inv, uy = (m[2] + 0.5f * fy) * inv;
@@ -134,10 +155,12 @@ static inline void collide(const float *m, float gx, float gy, float gz, float t
     out[1] = vx;
     out[2] = vy;
     out[3] = vz;
-    float p[6] = {axx - r * vx * vx, ayy - r * vy * vy, azz - r * vz * vz,
-                  axy - r * vx * vy, axz - r * vx * vz, ayz - r * vy * vz};
-    const float keep = positivity ? positive_share(r, vx, vy, vz, p) : 1.0f;
-    for (int k = 0; k < 6; k++) out[4 + k] = keep * p[k];
+    out[4] = axx - r * vx * vx;
+    out[5] = ayy - r * vy * vy;
+    out[6] = azz - r * vz * vz;
+    out[7] = axy - r * vx * vy;
+    out[8] = axz - r * vx * vz;
+    out[9] = ayz - r * vy * vz;
 }
 
 /* Rows of second-order moments between storage and float, scaled: d = s · scale. gcc 12

@@ -125,10 +125,11 @@ int NAME(samara_lbm_stream)(int nb, int n, const float *src32, const PTYPE *src1
 #undef PAIR
 #undef PULL
                         float o[10];
-                        collide(m, gx, gy, gz, tau, smag, positivity, o);
+                        collide(m, gx, gy, gz, tau, smag, o);
                         for (int k = 0; k < 10; k++) orow[k * npad + z] = o[k];
                     }
                 }
+                if (positivity) limit_positive_row(orow, npad);
                 for (int k = 0; k < 4; k++)
                     memcpy(dst32 + k * total + base, orow + k * npad, n * sizeof(float));
                 NAME(store_row)(dst16, total, base, orow + 4 * npad, n, npad, p_scale);
@@ -213,7 +214,8 @@ int NAME(samara_lbm_walls)(int nb, int n, const float *src32, const PTYPE *src16
             accumulate_pair(cx, cy, cz, f, f, m);
         }
         float o[10];
-        collide(m, gx, gy, gz, tau, smag, positivity, o);
+        collide(m, gx, gy, gz, tau, smag, o);
+        if (positivity) limit_positive(o);
         NAME(store)(dst32, dst16, total, (((size_t)b * n + x) * n + y) * n + z, o, p_scale);
         for (int k = 0; k < 6; k++) loads[6 * s + k] = load[k];
     }
