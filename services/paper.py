@@ -487,7 +487,7 @@ def write_figures(
         artefacts.attempt(name, out / f"{name}.png", make)
 
     ev = report["evaluation"]
-    shown = [d for d in designs if d.label in ("start", f"base:{ev['best_base']}", "optimised")]
+    shown = validation_designs(designs, ev)
     n = report["reflights"]
     attempt("loss_curve", lambda p: loss_curve_png(history, p))
     attempt("radar", lambda p: radar_png(spec, report, p))
