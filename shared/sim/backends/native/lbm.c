@@ -24,7 +24,14 @@
 
 #include "kernels.h"
 
-#define LANES 16 /* cells per vector pass of the z loop: one AVX-512 register of floats */
+/* Cells per vector pass of the z loop: one vector register of floats. Wider than the
+ * register, gcc splits every value of the body across several, and with AVX2's 16
+ * registers the accumulators spill. */
+#if defined(__AVX512F__)
+#define LANES 16
+#else
+#define LANES 8
+#endif
 #define NC 11 /* buffered per cell: ρ, vx, vy, vz, |v|², pxx, pyy, pzz, pxy, pxz, pyz */
 
 /* The 27 velocities in the order of shared/sim/lattice.py: by |c|₁, then lexicographic. */
@@ -164,8 +171,8 @@ static inline void collide(const float *m, float gx, float gy, float gz, float t
 }
 
 /* Rows of second-order moments between storage and float, scaled: d = s · scale. gcc 12
- * does not vectorise _Float16 conversions without AVX512-FP16, so those use F16C/AVX-512
- * intrinsics (round to nearest even, as the C cast does). */
+ * does not vectorise _Float16 conversions without AVX512-FP16, so those use AVX-512 or
+ * AVX + F16C intrinsics (round to nearest even, as the C cast does). */
 static inline void widen_f16(const _Float16 *s, float *d, int n, float scale) {
     int z = 0;
 #if defined(__AVX512F__)
@@ -173,6 +180,11 @@ static inline void widen_f16(const _Float16 *s, float *d, int n, float scale) {
     for (; z + 16 <= n; z += 16)
         _mm512_storeu_ps(
             d + z, _mm512_mul_ps(_mm512_cvtph_ps(_mm256_loadu_si256((const __m256i *)(s + z))), k));
+#elif defined(__F16C__) && defined(__AVX__)
+    const __m256 k = _mm256_set1_ps(scale);
+    for (; z + 8 <= n; z += 8)
+        _mm256_storeu_ps(
+            d + z, _mm256_mul_ps(_mm256_cvtph_ps(_mm_loadu_si128((const __m128i *)(s + z))), k));
 #endif
     for (; z < n; z++) d[z] = (float)s[z] * scale;
 }
@@ -185,6 +197,12 @@ static inline void narrow_f16(const float *s, _Float16 *d, int n, float scale) {
         _mm256_storeu_si256((__m256i *)(d + z),
                             _mm512_cvtps_ph(_mm512_mul_ps(_mm512_loadu_ps(s + z), k),
                                             _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC));
+#elif defined(__F16C__) && defined(__AVX__)
+    const __m256 k = _mm256_set1_ps(scale);
+    for (; z + 8 <= n; z += 8)
+        _mm_storeu_si128((__m128i *)(d + z),
+                         _mm256_cvtps_ph(_mm256_mul_ps(_mm256_loadu_ps(s + z), k),
+                                         _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC));
 #endif
     for (; z < n; z++) d[z] = (_Float16)(s[z] * scale);
 }
