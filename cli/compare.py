@@ -41,12 +41,11 @@ def study_optimizers(
     with command_errors():
         from cli.paper import runner_for
         from services.comparison import comparison_table, run_comparison
-        from services.paper import with_budget
+        from services.paper import check_evaluation, with_budget
         from shared.tasks.files import load_task_file
 
         started = time.perf_counter()
-        if reflights < 1:
-            raise InvalidInput(f"--reflights must be at least 1, not {reflights}")
+        check_evaluation(reflights, None)
         spec = load_task_file(task_file)
         if budget is not None:
             spec = with_budget(spec, budget)

@@ -206,7 +206,7 @@ def study_paper(
         from services.paper import (
             DEFAULT_COLUMN,
             EmbeddedStudy,
-            check_validation,
+            check_evaluation,
             evaluation_table,
             get_column,
             get_experiment,
@@ -220,9 +220,7 @@ def study_paper(
         chosen = get_experiment(experiment)
         configuration = get_column(column or DEFAULT_COLUMN)
         spec = study_task(chosen, task_file, mode=mode, budget=budget, column=configuration)
-        if reflights < 1:
-            raise InvalidInput(f"--reflights must be at least 1, not {reflights}")
-        check_validation(validate, reflights)
+        check_evaluation(reflights, validate)
         if api is not None and not token:
             raise InvalidInput("--api needs --token (or SAMARA_TOKEN)")
         suffix = "" if configuration.name == DEFAULT_COLUMN else f"-{configuration.name}"
@@ -263,6 +261,7 @@ def study_paper(
             finally:
                 backend.close()
             report["column"] = configuration.name
+            report["column_description"] = configuration.description
             report["machinery"] = (
                 f"pool at {api}" if api is not None else "embedded: SQLite store, inline executor"
             )

@@ -202,11 +202,9 @@ def study_designs(spec: TaskSpec, optimised: ShapeWeights | None) -> list[Design
 
 def reflight_alphas(spec: TaskSpec, count: int) -> list[InitialCondition]:
     """``count`` fresh α ~ p(α); a single one when p(α) is a point (every flight would be
-    the same one: the simulator is deterministic)."""
+    the same one: the simulator is deterministic). ``count`` ≥ 1 (:func:`check_evaluation`)."""
     from shared.tasks import alpha_for, nominal_alpha, sample_alpha
 
-    if count < 1:
-        raise InvalidInput(f"--reflights must be at least 1, not {count}")
     dist = alpha_for(spec)
     boxes = (dist.euler, dist.velocity, dist.angular_momentum)
     if all(box.low == box.high for box in boxes):
@@ -341,9 +339,11 @@ def evaluation_table(report: dict[str, Any]) -> str:
     flights = report["reflights"]
     lines = [
         f"{report['experiment']} (Sec. {report['section']}): each design flown under the same "
-        f"{flights} fresh α (lower loss is better)",
-        f"{'design':24s} {'mean loss':>12s} {'spread':>11s} {'flights':>8s}",
+        f"{flights} fresh α (lower loss is better)"
     ]
+    if "column" in report:
+        lines.append(f"column {report['column']}: {report['column_description']}")
+    lines.append(f"{'design':24s} {'mean loss':>12s} {'spread':>11s} {'flights':>8s}")
 
     def row(label: str, stats: dict[str, Any]) -> str:
         mean = "–" if stats["mean"] is None else f"{stats['mean']:.5g}"
@@ -706,8 +706,8 @@ def run_study(
     progress: Callable[[str], None] = lambda _: None,
 ) -> tuple[dict[str, Any], TaskOutcome, list[Design], dict[str, Flight]]:
     """The design task, then the evaluation, then (``validation``: how many of the same α)
-    the validation; the report (without files or wall time)."""
-    check_validation(validation, reflights)
+    the validation; the report (without files or wall time). The counts are checked at
+    the entry point (:func:`check_evaluation`), before any store exists."""
     alphas = reflight_alphas(spec, reflights)
     progress(f"{experiment.name}: the design task ({spec.optimizer.iterations} iterations)")
     outcome = backend.run_task(spec)
@@ -747,8 +747,11 @@ def run_study(
     return report, outcome, designs, flights
 
 
-def check_validation(validation: int | None, reflights: int) -> None:
-    """InvalidInput unless ``validation`` (None: none) takes 1 to ``reflights`` α."""
+def check_evaluation(reflights: int, validation: int | None) -> None:
+    """InvalidInput unless there is at least one fresh α and ``validation`` (None: none)
+    takes 1 to ``reflights`` of them."""
+    if reflights < 1:
+        raise InvalidInput(f"--reflights must be at least 1, not {reflights}")
     if validation is not None and not 1 <= validation <= reflights:
         raise InvalidInput(
             f"--validate takes 1 to {reflights} of the evaluation's α, not {validation}"

@@ -22,6 +22,7 @@ from services.paper import (
     Design,
     Flight,
     as_current,
+    check_evaluation,
     evaluation,
     get_column,
     get_experiment,
@@ -187,7 +188,10 @@ def test_reflights_are_seeded_apart_from_the_optimiser() -> None:
     # a fixed launch is flown once: every re-flight would be the same flight
     assert len(reflight_alphas(study_task(get_experiment("boomerang")), 12)) == 1
     with pytest.raises(InvalidInput, match="--reflights"):
-        reflight_alphas(spec, 0)
+        check_evaluation(0, None)
+    with pytest.raises(InvalidInput, match="--validate takes 1 to 12"):
+        check_evaluation(12, 0)
+    check_evaluation(12, 12)
 
 
 def test_designs_share_flights_and_alphas() -> None:
@@ -311,10 +315,9 @@ def test_tiny_study_end_to_end(tmp_path: Path) -> None:
     with sqlite3.connect(out / "study.db") as con:
         ids = [r[0] for r in con.execute("SELECT id FROM samples WHERE id LIKE 'validation-%'")]
     assert 1 <= len(ids) <= 3  # designs of the same shape share their flight
-    assert (
-        "validation at the 'validate' fidelity (25³, 60 steps)"
-        in (out / "reevaluation.txt").read_text()
-    )
+    table = (out / "reevaluation.txt").read_text()
+    assert "validation at the 'validate' fidelity (25³, 60 steps)" in table
+    assert f"column samara: {get_column('samara').description}" in table
 
 
 def _rows(db: Path) -> dict[str, tuple[str, float | None]]:
