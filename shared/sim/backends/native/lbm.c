@@ -2,7 +2,8 @@
  * (shared/sim/backends/taichi/stream.py), written so that gcc vectorises it along z.
  *
  * Why C: Taichi's CPU backend runs one cell per lane-less loop iteration, so the hot loop
- * never uses the vector units; here the z loop runs 16 cells per AVX-512 instruction.
+ * never uses the vector units; here the z loop runs a vector register of cells per
+ * instruction (16 with AVX-512, 8 with AVX2).
  *
  * Storage (structure of arrays, N = B·n³ cells, flat cell c = ((b·n + x)·n + y)·n + z):
  *   m32[k·N + c], k = 0..3: ρ, v*x, v*y, v*z (float32)
