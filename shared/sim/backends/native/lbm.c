@@ -107,10 +107,13 @@ static inline float positive_share(
     float pyz) {
     const float v2 = vx * vx + vy * vy + vz * vz, s = fabsf(vx) + fabsf(vy) + fabsf(vz);
     const float poly = 1.0f - s * (3.0f - s * (4.5f - 4.5f * s)) - v2 * (1.5f - 4.5f * s);
-    const float room = r * fmaxf(poly, 0.0f);
-    const float pn = POS_H2 * sqrtf(pxx * pxx + pyy * pyy + pzz * pzz +
-                                    2.0f * (pxy * pxy + pxz * pxz + pyz * pyz));
-    return fminf(1.0f, room / fmaxf(pn, 1e-30f));
+    /* comparisons, not fmaxf/fminf: gcc vectorises these (the same results, NaN included) */
+    const float room = r * (poly > 0.0f ? poly : 0.0f);
+    float pn = POS_H2 * sqrtf(pxx * pxx + pyy * pyy + pzz * pzz +
+                              2.0f * (pxy * pxy + pxz * pxz + pyz * pyz));
+    pn = pn > 1e-30f ? pn : 1e-30f;
+    const float keep = room / pn;
+    return keep < 1.0f ? keep : 1.0f;
 }
 
 /* o (ρ, v*, P as collide() writes it) with P scaled by positive_share. */
@@ -119,16 +122,19 @@ static inline void limit_positive(float *o) {
     for (int k = 4; k < 10; k++) o[k] *= keep;
 }
 
-/* The same over a row of results stored component-major with stride npad (orow). */
+/* The same over a row of results stored component-major with stride npad (orow), a vector
+ * pass at a time: the shares first, then the six stress rows scaled by them, two loops gcc
+ * vectorises (one loop over z touching all ten rows it does not). */
 static inline void limit_positive_row(float *orow, int npad) {
-#pragma GCC ivdep
-    for (int z = 0; z < npad; z++) {
-        const float keep = positive_share(orow[z], orow[npad + z], orow[2 * npad + z],
-                                          orow[3 * npad + z], orow[4 * npad + z],
-                                          orow[5 * npad + z], orow[6 * npad + z],
-                                          orow[7 * npad + z], orow[8 * npad + z],
-                                          orow[9 * npad + z]);
-        for (int k = 4; k < 10; k++) orow[k * npad + z] *= keep;
+    for (int z0 = 0; z0 < npad; z0 += LANES) {
+        float keep[LANES];
+        const float *o = orow + z0;
+        for (int l = 0; l < LANES; l++)
+            keep[l] = positive_share(o[l], o[npad + l], o[2 * npad + l], o[3 * npad + l],
+                                     o[4 * npad + l], o[5 * npad + l], o[6 * npad + l],
+                                     o[7 * npad + l], o[8 * npad + l], o[9 * npad + l]);
+        for (int k = 4; k < 10; k++)
+            for (int l = 0; l < LANES; l++) orow[k * npad + z0 + l] *= keep[l];
     }
 }
 
