@@ -15,7 +15,7 @@ from typing import Any
 
 from sqlalchemy import Engine, create_engine, event
 from sqlalchemy.engine import make_url
-from sqlalchemy.exc import ArgumentError
+from sqlalchemy.exc import ArgumentError, OperationalError
 from sqlalchemy.orm import Session, sessionmaker
 
 from shared.config import Settings
@@ -80,10 +80,19 @@ class Store:
 
     @classmethod
     def from_settings(cls, settings: Settings, *, migrate: bool = True) -> Store:
-        """Open the configured database, bringing its schema up to date when ``migrate``."""
-        store = cls(settings.resolved_database_url())
+        """Open the configured database, bringing its schema up to date when ``migrate``;
+        ConfigurationError (the URL without its password, and the driver's reason) when the
+        database does not answer."""
+        url = settings.resolved_database_url()
+        store = cls(url)
         if migrate:
-            store.migrate()
+            try:
+                store.migrate()
+            except OperationalError as exc:
+                store.dispose()
+                shown = make_url(url).render_as_string(hide_password=True)
+                reason = str(exc.orig).strip().splitlines()[0] if exc.orig else str(exc)
+                raise ConfigurationError(f"cannot open the database {shown}: {reason}") from None
         return store
 
     def migrate(self) -> None:

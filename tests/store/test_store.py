@@ -233,3 +233,14 @@ def test_workers_report_themselves(store: Store) -> None:
     with store.reader() as s:
         (row,) = workers.list_workers(s)
     assert (row.state, row.current_sample, row.jobs_done) == ("busy", "x", 4)
+
+
+def test_a_database_that_does_not_answer_is_a_configuration_error() -> None:
+    from shared.config import Settings
+    from shared.errors import ConfigurationError
+
+    # nothing listens on port 1; the password must not reach the message
+    cfg = Settings(database_url="postgresql://nobody:secret@127.0.0.1:1/test")
+    with pytest.raises(ConfigurationError, match="cannot open the database") as caught:
+        Store.from_settings(cfg)
+    assert "secret" not in str(caught.value) and "nobody:***@127.0.0.1:1" in str(caught.value)
