@@ -261,7 +261,6 @@ def study_paper(
             finally:
                 backend.close()
             report["column"] = configuration.name
-            report["column_description"] = configuration.description
             report["machinery"] = (
                 f"pool at {api}" if api is not None else "embedded: SQLite store, inline executor"
             )

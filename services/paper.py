@@ -342,7 +342,7 @@ def evaluation_table(report: dict[str, Any]) -> str:
         f"{flights} fresh α (lower loss is better)"
     ]
     if "column" in report:
-        lines.append(f"column {report['column']}: {report['column_description']}")
+        lines.append(f"column {report['column']}: {get_column(report['column']).description}")
     lines.append(f"{'design':24s} {'mean loss':>12s} {'spread':>11s} {'flights':>8s}")
 
     def row(label: str, stats: dict[str, Any]) -> str:

@@ -83,14 +83,13 @@ class Store:
         """Open the configured database, bringing its schema up to date when ``migrate``;
         ConfigurationError (the URL without its password, and the driver's reason) when the
         database does not answer."""
-        url = settings.resolved_database_url()
-        store = cls(url)
+        store = cls(settings.resolved_database_url())
         if migrate:
             try:
                 store.migrate()
             except OperationalError as exc:
                 store.dispose()
-                shown = make_url(url).render_as_string(hide_password=True)
+                shown = store.engine.url.render_as_string(hide_password=True)
                 reason = str(exc.orig).strip().splitlines()[0] if exc.orig else str(exc)
                 raise ConfigurationError(f"cannot open the database {shown}: {reason}") from None
         return store
