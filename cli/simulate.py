@@ -17,6 +17,7 @@ from shared.schemas import WeightMode
 if TYPE_CHECKING:
     from shared.schemas import Arch
     from shared.sim.backends import Kernels
+    from shared.sim.rigid import MassModel
 
 
 VEIN_HELP = "+x or -x: give a wing laid along y a leading-edge vein on that edge"
@@ -125,7 +126,6 @@ def simulate_command(
     """Simulate one flight of a seed and write its trajectory."""
     with command_errors():
         from shared.schemas import InitialCondition, SimulationSpec
-        from shared.sim.rigid import mass_model
         from shared.sim.simulator import RunOptions, simulate
 
         cfg = settings()
@@ -154,7 +154,6 @@ def simulate_command(
             raise InvalidInput(f"--every must be at least 1, got {every}")
         seed_mesh, nut, source = _seed_shape(library, weights, mode, mesh)
         vein = None if vein_edge is None else _leading_edge(seed_mesh, vein_edge)
-        model = mass_model(seed_mesh, nut, spec, vein)
         chosen = _kernels(kernels or cfg.kernels)
         options = RunOptions(threads=cfg.cpu_threads, kernels=chosen)
         writer = None
@@ -189,7 +188,7 @@ def simulate_command(
             "png": str(png) if png else None,
             "flow_frames": [str(p) for p in writer.written] if writer else [],
             "vein": {"edge": vein_edge, "fraction": vein_fraction} if vein_edge else None,
-            "mass_model": describe_mass_model(model, spec),
+            "mass_model": describe_mass_model(traj.mass_model, spec),
             "positivity": spec.positivity,
             "steps": int(traj.diagnostics["steps"]),
             "final_position": traj.final_position,
@@ -208,9 +207,11 @@ def simulate_command(
         )
 
 
-def describe_mass_model(model: Any, spec: Any) -> dict[str, Any]:
+def describe_mass_model(model: MassModel | None, spec: Any) -> dict[str, Any] | None:
     """The JSON of a MassModel: name, nut and centre of mass (template units, the shape's
     own frame), inertia about the centre of mass (kg·m², the same axes), vein size."""
+    if model is None:
+        return None
     scale = spec.cells_per_unit * spec.dx
     return {
         "name": spec.mass_model,

@@ -115,7 +115,6 @@ def run_fidelity(
     from shared.schemas import ShapeWeights
     from shared.shapes.library import load_library
     from shared.shapes.seed import shoot_seed
-    from shared.sim.rigid import mass_model
     from shared.sim.simulator import simulate
 
     out.mkdir(parents=True, exist_ok=True)
@@ -125,7 +124,6 @@ def run_fidelity(
     for key in keys:
         try:  # a folded shape, a seed too big for the lattice or a blow-up: a row that says so
             seed = shoot_seed(library, ShapeWeights(weights={key: 1.0}))
-            com = mass_model(seed.mesh, seed.nut, spec).center / (spec.cells_per_unit * spec.dx)
             traj = simulate(seed.mesh, seed.nut, InitialCondition(), spec)
         except (SimulationDiverged, InfeasibleDesign) as exc:
             summaries.append(
@@ -146,6 +144,8 @@ def run_fidelity(
             continue
         traj.save_npz(out / f"{key}.npz")
         trajectories[key] = traj
+        assert traj.mass_model is not None  # a simulated flight always carries its masses
+        com = traj.mass_model.center / (spec.cells_per_unit * spec.dx)
         summary = summarise(key, traj, seed.mesh, com)
         summaries.append(summary)
         if log:

@@ -284,7 +284,7 @@ class _BatchRun:
                 "batch": float(self.batch),
                 "mean_cut_links": self.cut_links / max(done, 1) / self.batch,
             }
-            results.append(Trajectory(t, pos, rot, vel, omg, diag))
+            results.append(Trajectory(t, pos, rot, vel, omg, diag, self.models[b]))
         return results
 
     def _record(

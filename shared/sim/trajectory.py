@@ -4,9 +4,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from shared.sim.rigid import MassModel
 
 
 @dataclass(eq=False)
@@ -29,6 +32,8 @@ class Trajectory:
     angular_velocity: np.ndarray
     diagnostics: dict[str, float] = field(default_factory=dict)
     """Scalars about the run: ``max_mach``, ``wall_seconds``, ``mlups``, ``steps``…"""
+    mass_model: MassModel | None = None
+    """The masses the seed flew with; None for a trajectory read back from a file."""
 
     @property
     def final_position(self) -> np.ndarray:
