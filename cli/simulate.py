@@ -29,7 +29,9 @@ DEFAULT_VEIN_FRACTION = 0.3
 KERNELS_HELP = "the simulator backend: auto, native (C, CPU) or taichi (default: the settings')"
 """Help of ``--kernels`` (``shared.sim.backends``; ``Settings.kernels``, auto by default)."""
 
-MASS_MODEL_HELP = "how the mass is spread: shell, paper or natural (default: the spec's)"
+MASS_MODEL_HELP = (
+    "how the mass is spread: shell, paper or natural (prototype: in a task file, with its masses)"
+)
 """Help of ``--mass-model`` (``shared.sim.masses``)."""
 
 REFINE_HELP = "run the same flight on a lattice K times finer in space and time (K ≥ 1: 1.5, 2)"
@@ -38,6 +40,9 @@ resolution; the run uses K times as many."""
 
 POSITIVITY_HELP = "limit the stress where a distribution would go negative (docs/fidelity.md §6)"
 """Help of ``--positivity`` (``SimulationSpec.positivity``)."""
+
+WALL_HELP = "the wall rule on cut links: bounce_back or regularised (docs/fidelity.md §1)"
+"""Help of ``--wall`` (``SimulationSpec.wall``)."""
 
 FIDELITY_HELP = "a named lattice: optimise (the spec's own) or validate (1.5× finer)"
 """Help of ``--fidelity`` (``shared.sim.fidelities``)."""
@@ -111,6 +116,7 @@ def simulate_command(
     ),
     mass: str | None = typer.Option(None, "--mass-model", help=MASS_MODEL_HELP),
     positivity: bool = typer.Option(False, "--positivity", help=POSITIVITY_HELP),
+    wall: str = typer.Option("bounce_back", "--wall", help=WALL_HELP),
     euler: str | None = typer.Option(None, "--euler", help="Euler angles a,b,c (rad)"),
     velocity: str | None = typer.Option(None, "--velocity", help="launch velocity x,y,z (m/s)"),
     angular_momentum: str | None = typer.Option(
@@ -142,6 +148,7 @@ def simulate_command(
                 "vein_fraction": vein_fraction or 0.0,
                 **({"mass_model": mass} if mass is not None else {}),
                 "positivity": positivity,
+                "wall": wall,
             },
             context={"limits": cfg.limits},
         ).refined(factor := refinement(refine, fidelity), cfg.limits)
@@ -190,6 +197,7 @@ def simulate_command(
             "vein": {"edge": vein_edge, "fraction": vein_fraction} if vein_edge else None,
             "mass_model": describe_mass_model(traj.mass_model, spec),
             "positivity": spec.positivity,
+            "wall": spec.wall,
             "steps": int(traj.diagnostics["steps"]),
             "final_position": traj.final_position,
             "final_velocity": traj.velocity[-1],
@@ -304,6 +312,7 @@ def fidelity_command(
     seeds: str | None = typer.Option(None, "--seeds", help="keys, default seed00,...,seed70"),
     mass: str | None = typer.Option(None, "--mass-model", help=MASS_MODEL_HELP),
     positivity: bool = typer.Option(False, "--positivity", help=POSITIVITY_HELP),
+    wall: str = typer.Option("bounce_back", "--wall", help=WALL_HELP),
     as_json: bool = typer.Option(False, "--json", help="print one JSON object"),
 ) -> None:
     """The 8 base natural seeds released from rest: descent, spin, motion pattern."""
@@ -321,6 +330,7 @@ def fidelity_command(
                 "record_every": max(1, min(50, steps // 20)),
                 **({"mass_model": mass} if mass is not None else {}),
                 "positivity": positivity,
+                "wall": wall,
             },
             context={"limits": cfg.limits},
         ).refined(refinement(refine, fidelity), cfg.limits)
@@ -333,6 +343,7 @@ def fidelity_command(
             "mass_model": spec.mass_model,
             "lattice": {"grid": spec.grid, "dx": spec.dx, "dt": spec.dt, "steps": spec.steps},
             "positivity": spec.positivity,
+            "wall": spec.wall,
             "seeds": [
                 asdict(s) | {"descent": s.descent_speed, "spin": s.spin_rate} for s in summaries
             ],

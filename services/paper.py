@@ -93,7 +93,15 @@ class Column:
     name: str
     description: str
     simulation: dict[str, Any] = field(default_factory=dict)
-    """SimulationSpec fields it sets over the task file's."""
+    """SimulationSpec fields it sets over the task file's, unless the task flies a built
+    prototype (``mass_model: prototype``): its masses are measured, and the public code
+    flew them too, so every column keeps them."""
+
+    def configure(self, simulation: dict[str, Any]) -> dict[str, Any]:
+        """The task's SimulationSpec fields (JSON) in this column's configuration."""
+        if simulation.get("mass_model") == "prototype":
+            return simulation
+        return {**simulation, **self.simulation}
 
 
 COLUMNS: dict[str, Column] = {
@@ -101,7 +109,8 @@ COLUMNS: dict[str, Column] = {
     "reproduction": Column(
         "reproduction",
         "the paper's own configuration: the public code's mass model (nut at the shot "
-        "shape's origin, the shell as equal masses on the vertices) on the task's lattice",
+        "shape's origin, the shell as equal masses on the vertices; a built prototype's "
+        "own masses) on the task's lattice",
         {"mass_model": "paper"},
     ),
 }
@@ -147,8 +156,7 @@ def study_task(
     if column is not None and column.simulation:
         from shared.tasks import simulation_for
 
-        base = simulation_for(spec).model_dump(mode="json")
-        data["simulation"] = {**base, **column.simulation}
+        data["simulation"] = column.configure(simulation_for(spec).model_dump(mode="json"))
     spec = TaskSpec.model_validate(data)
     return spec if budget is None else with_budget(spec, budget)
 

@@ -36,6 +36,13 @@ Arch = Literal["cpu", "cuda", "auto"]
 answers, else the CPU). Which kernels run there is a backend's choice
 (:mod:`shared.sim.backends`)."""
 
+WallRule = Literal["bounce_back", "regularised"]
+"""How a cell fills a pull along a cut link (docs/fidelity.md §1, "walls"):
+``bounce_back``, half-way moving-wall bounce-back (the cell's own outgoing f_ī plus the
+wall-velocity term); ``regularised``, f_i rebuilt from the cell's own ρ and
+non-equilibrium stress P at the wall's velocity at the hit point (the public code's rule:
+no-slip imposed at the cell, the stress kept)."""
+
 ARBITRARY_WEIGHT_SUM_MAX = 2.0
 """The paper's "arbitrary combination": each weight in [0, 1], their sum at most 2 (the
 default cap; a task may set its own, as the paper's Sec. 9.3–9.5 do)."""
@@ -152,6 +159,21 @@ MAX_DT_S = 1.0
 """Largest time step accepted, s."""
 
 
+class PrototypeMasses(Contract):
+    """The masses of a built prototype (mass model ``prototype``): a nut of clay, a paper
+    wing and a steel wire along its leading edge, in SI units; points in template units of
+    the shot shape's own frame. The seed's mass is their sum, not ``seed_mass``."""
+
+    nut_mass: Finite = Field(gt=0, description="the nut, a point, kg")
+    nut_at: Vec3 = Field((0.0, 0.0, 0.0), description="where the nut is, template units")
+    leaf_density: Finite = Field(
+        ge=0, description="areal density of the wing (its surface area, one side), kg/m²"
+    )
+    wire_from: Vec3 = Field((0.0, 0.0, 0.0), description="one end of the wire, template units")
+    wire_to: Vec3 = Field((0.0, 0.0, 0.0), description="its other end, template units")
+    wire_density: Finite = Field(0.0, ge=0, description="the wire's mass per length, kg/m")
+
+
 class SimulationSpec(Contract):
     """Physical and numerical settings of one flight simulation (docs/architecture.md §5 defaults)."""
 
@@ -187,10 +209,19 @@ class SimulationSpec(Contract):
         "distribution rebuilt from it would be negative (no effect where none would be; "
         "docs/fidelity.md §6)",
     )
+    wall: WallRule = Field(
+        "bounce_back",
+        description="how a cut link's pull is filled: bounce_back (half-way, moving wall) or "
+        "regularised (the cell's own density and stress at the wall's velocity, the public "
+        "code's rule; docs/fidelity.md §1)",
+    )
     mass_model: str = Field(
         "shell",
-        description="how the mass is spread over the shape: shell, paper or natural "
-        "(shared.sim.masses)",
+        description="how the mass is spread over the shape: shell, paper, natural or "
+        "prototype (shared.sim.masses)",
+    )
+    prototype: PrototypeMasses | None = Field(
+        None, description="the masses of the prototype mass model (only with it)"
     )
     arch: Arch = "cpu"
 
@@ -201,6 +232,19 @@ class SimulationSpec(Contract):
 
         get_mass_model(name)  # InvalidInput (a ValueError) naming the known models
         return name
+
+    @model_validator(mode="after")
+    def _prototype_masses_with_their_model(self) -> SimulationSpec:
+        if self.mass_model == "prototype" and self.prototype is None:
+            raise InvalidInput(
+                "the prototype mass model needs prototype masses: nut_mass, leaf_density "
+                "and optionally a wire (wire_from, wire_to, wire_density)"
+            )
+        if self.mass_model != "prototype" and self.prototype is not None:
+            raise InvalidInput(
+                f"prototype masses go with the prototype mass model, not {self.mass_model!r}"
+            )
+        return self
 
     @model_validator(mode="after")
     def _check_limits(self, info: ValidationInfo) -> SimulationSpec:

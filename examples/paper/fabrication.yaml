@@ -5,12 +5,12 @@
 # seed130 alone; ZeroGrads-expectation with 100 iterations of the centre and five probes
 # (σ 0.10, ×0.99 an iteration), each release with its Euler angles uniform in ±0.05 rad.
 # The flight of the paper prototype: 33³ cells over 0.125 m (dx = 3.90625 mm), dt = 0.1 ms,
-# 15,000 steps (1.5 s), the seed at 2.2 cells per template unit, 0.08 g with 40 % in the nut.
-# Not expressed here (samara's mass models cannot place them): the public code puts the nut
-# off the template's centre, at (−0.08, 0.12, 0.01) template units, and adds the steel wire
-# that stiffens the prototype's leading edge (0.4 mm across, from (1.00, 4.60) to (0.28, 0.28))
-# to a paper wing of 0.074 kg/m²; here the nut is carried from the template's centre and the
-# shell's mass is spread by area (the `shell` mass model).
+# 15,000 steps (1.5 s), the seed at 2.2 cells per template unit, and the prototype's masses
+# (the `prototype` mass model): a 0.08 g nut at (−0.08, 0.12, 0.01) template units of the shot
+# shape, a wing of double-layered paper (0.074 kg/m²) and a steel wire 0.4 mm across (1.6 ×
+# 7.86 g/cm³ × its cross-section = 1.58 g/m) from (1.00, 4.60) to (0.28, 0.28) along the
+# leading edge. The public code's "40 %" nut share is not used by its mass sums: the nut is
+# the 0.08 g, the wing and the wire come on top (about 0.2 g in all).
 name: paper-fabrication
 kind: spin
 library: natural19768
@@ -25,8 +25,14 @@ simulation:
   dx: 0.00390625
   steps: 15000
   cells_per_unit: 2.2
-  seed_mass: 8.0e-5
-  nut_fraction: 0.4
+  mass_model: prototype
+  prototype:
+    nut_mass: 8.0e-5
+    nut_at: [-0.08, 0.12, 0.01]
+    leaf_density: 0.074
+    wire_from: [1.00, 4.60, 0.01]
+    wire_to: [0.28, 0.28, 0.01]
+    wire_density: 1.5805e-3
   record_every: 150
 optimizer:
   kind: zerograds

@@ -16,9 +16,10 @@ from typing import TYPE_CHECKING, Any, ClassVar
 import numpy as np
 
 from shared.errors import ConfigurationError
-from shared.sim.lattice import P_SCALE, Storage, StorageLayout
+from shared.sim.lattice import P_SCALE, WALL_RULES, Storage, StorageLayout
 
 if TYPE_CHECKING:
+    from shared.schemas import WallRule
     from shared.sim.backends import Kernels
     from shared.sim.cutcells import CutCells
 
@@ -46,11 +47,16 @@ class Fluid(ABC):
         periodic: bool = False,
         smagorinsky: float = 0.0,
         positivity: bool = False,
+        wall: WallRule = "bounce_back",
     ) -> None:
+        if wall not in WALL_RULES:
+            raise ConfigurationError(f"unknown wall rule {wall!r}: known {', '.join(WALL_RULES)}")
         self.n, self.batch, self.tau = int(n), int(batch), float(tau)
         self.smag = float(smagorinsky) ** 2
         self.positivity = bool(positivity)
         """Apply the positivity limiter in the collision (docs/fidelity.md §6)."""
+        self.wall: WallRule = wall
+        """How a pull along a cut link is filled (:data:`shared.sim.lattice.WALL_RULES`)."""
         self.storage: Storage = storage
         self.periodic = bool(periodic)
         self.layout = StorageLayout(storage)

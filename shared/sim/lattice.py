@@ -15,9 +15,11 @@ from __future__ import annotations
 
 import itertools
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, get_args
 
 import numpy as np
+
+from shared.schemas import WallRule
 
 VELOCITIES: tuple[tuple[int, int, int], ...] = tuple(
     sorted(
@@ -66,6 +68,9 @@ Storage = Literal["mixed16", "float32"]
 
 P_SCALE = 1024.0
 """P is stored times this factor in float16, so typical values stay far from subnormals."""
+
+WALL_RULES: tuple[WallRule, ...] = get_args(WallRule)
+"""The wall rules of ``SimulationSpec.wall``; the kernels take a rule by its index here."""
 
 
 @dataclass(frozen=True)

@@ -14,6 +14,11 @@ surface; they differ in where the nut is and how the rest is spread:
   nut at the centroid of the thick bulb, ``NATURAL_VEIN_SHARE`` of the rest on the thick
   leading edges, the remainder a membrane of uniform areal density. Where no bulb stands
   out (a flat plate) the nut sits at the area centroid and there is no vein.
+
+``prototype`` is the exception: a built model (the paper's Sec. 9.5, its public code's
+``fabrication/``) of absolute masses, ``spec.prototype``: a nut of a given mass at a given
+point, a wing of a given areal density and a uniform wire between two points. Its mass is
+their sum; ``seed_mass`` and ``nut_fraction`` do not apply.
 """
 
 from __future__ import annotations
@@ -44,7 +49,7 @@ def shell_model(
     of the shell on the ``vein`` vertices, as equal point masses."""
     scale = _scale(spec)
     v = np.asarray(mesh.vertices, np.float64) * scale
-    first, second = _sheet_moments(v, np.asarray(mesh.faces))
+    first, second, _ = _sheet_moments(v, np.asarray(mesh.faces))
     idx = np.zeros(0, np.int64)
     if spec.vein_fraction > 0:
         idx = _vein_indices(vein, len(v))
@@ -75,7 +80,7 @@ def natural_model(
     scale = _scale(spec)
     v = np.asarray(mesh.vertices, np.float64) * scale
     anatomy = find_anatomy(mesh)
-    first, second = _sheet_moments(v, np.asarray(mesh.faces))
+    first, second, _ = _sheet_moments(v, np.asarray(mesh.faces))
     idx = anatomy.vein if vein is None else _vein_indices(vein, len(v))
     share = spec.vein_fraction if spec.vein_fraction > 0 else NATURAL_VEIN_SHARE
     if len(idx):
@@ -83,10 +88,36 @@ def natural_model(
     return _assemble(spec, v, first, second, anatomy.nut * scale, idx)
 
 
+def prototype_model(
+    mesh: TriangleMesh, nut: np.ndarray, spec: SimulationSpec, vein: np.ndarray | None = None
+) -> MassModel:
+    """A clay nut, a paper wing, a steel wire: ``spec.prototype`` (module docstring)."""
+    masses = spec.prototype
+    if masses is None:
+        raise InvalidInput("the prototype mass model needs spec.prototype")
+    if spec.vein_fraction > 0 or vein is not None:
+        raise InvalidInput("the prototype mass model has its wire, not a vein")
+    scale = _scale(spec)
+    v = np.asarray(mesh.vertices, np.float64) * scale
+    first, second, area = _sheet_moments(v, np.asarray(mesh.faces))
+    a, b = np.asarray(masses.wire_from) * scale, np.asarray(masses.wire_to) * scale
+    d = b - a
+    # a uniform rod from a to b, per unit mass: ∫₀¹ x dt and ∫₀¹ x xᵀ dt along x = a + t d
+    rod_first = a + 0.5 * d
+    rod_second = np.outer(a, a) + 0.5 * (np.outer(a, d) + np.outer(d, a)) + np.outer(d, d) / 3
+    parts = [
+        (masses.leaf_density * area, first, second),
+        (masses.wire_density * float(np.linalg.norm(d)), rod_first, rod_second),
+    ]
+    mass = masses.nut_mass + sum(m for m, _, _ in parts)
+    return _assemble_parts(spec, v, mass, parts, masses.nut_mass, np.asarray(masses.nut_at) * scale)
+
+
 MASS_MODELS: dict[str, Model] = {
     "shell": shell_model,
     "paper": paper_model,
     "natural": natural_model,
+    "prototype": prototype_model,
 }
 """The mass models by name (the one registry; ``SimulationSpec.mass_model`` checks it)."""
 
@@ -101,9 +132,9 @@ def _scale(spec: SimulationSpec) -> float:
     return spec.cells_per_unit * spec.dx
 
 
-def _sheet_moments(v: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _sheet_moments(v: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
     """(Σ m x, Σ m x xᵀ) per unit mass of a sheet of uniform areal density on the triangles
-    (exact triangle moments)."""
+    (exact triangle moments), and the sheet's area (m², one side)."""
     tri = v[faces]
     areas = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
     total = float(areas.sum())
@@ -114,7 +145,7 @@ def _sheet_moments(v: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.nda
     second = (areas[:, None, None] / 12.0) * (
         np.einsum("tki,tkj->tij", tri, tri) + np.einsum("ti,tj->tij", s, s)
     )
-    return (areas[:, None] * s / 3.0).sum(axis=0) / total, second.sum(axis=0) / total
+    return (areas[:, None] * s / 3.0).sum(axis=0) / total, second.sum(axis=0) / total, total
 
 
 def _vein_indices(vein: np.ndarray | None, n_vertices: int) -> np.ndarray:
@@ -145,12 +176,31 @@ def _assemble(
     vein: np.ndarray,
 ) -> MassModel:
     """The MassModel of a shell with per-unit-mass moments (``first``, ``second``) and the
-    nut, a small sphere at ``nut`` (m, shape frame)."""
+    nut, a small sphere at ``nut`` (m, shape frame): ``spec.nut_fraction`` of
+    ``spec.seed_mass`` in the nut, the rest in the shell."""
     m_nut = spec.seed_mass * spec.nut_fraction
-    m_shell = spec.seed_mass - m_nut
-    center = (m_shell * first + m_nut * nut) / spec.seed_mass
-    outer = m_shell * second + m_nut * np.outer(nut, nut)
-    cov = outer - spec.seed_mass * np.outer(center, center)  # Σ m (x−c)(x−c)ᵀ
+    parts = [(spec.seed_mass - m_nut, first, second)]
+    return _assemble_parts(spec, v, spec.seed_mass, parts, m_nut, nut, vein)
+
+
+def _assemble_parts(
+    spec: SimulationSpec,
+    v: np.ndarray,
+    mass: float,
+    parts: list[tuple[float, np.ndarray, np.ndarray]],
+    m_nut: float,
+    nut: np.ndarray,
+    vein: np.ndarray | None = None,
+) -> MassModel:
+    """The MassModel of ``parts`` (mass, per-unit-mass Σ x and Σ x xᵀ, m) and a nut of mass
+    ``m_nut``, a small sphere at ``nut`` (m, shape frame); ``mass`` is their sum (given, so
+    that a total the spec names stays exactly that number)."""
+    center = (sum(m * first for m, first, _ in parts) + m_nut * nut) / mass
+    outer = sum(m * second for m, _, second in parts) + m_nut * np.outer(nut, nut)
+    cov = outer - mass * np.outer(center, center)  # Σ m (x−c)(x−c)ᵀ
     inertia = np.trace(cov) * np.eye(3) - cov
     inertia += 0.4 * m_nut * (NUT_RADIUS_CELLS * spec.dx) ** 2 * np.eye(3)
-    return MassModel(spec.seed_mass, center, inertia, v - center, nut - center, vein)
+    empty = np.zeros(0, np.int64)
+    return MassModel(
+        mass, center, inertia, v - center, nut - center, empty if vein is None else vein
+    )

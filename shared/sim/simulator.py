@@ -167,6 +167,7 @@ class _BatchRun:
             storage=opts.storage,
             smagorinsky=spec.smagorinsky,
             positivity=spec.positivity,
+            wall=spec.wall,
         )
         self.fluid.set_params(self.params)
         self.fluid.fill_uniform()

@@ -132,6 +132,16 @@ def test_the_reproduction_column_sets_the_public_codes_masses_and_nothing_else()
         get_column("paper")
 
 
+def test_a_built_prototype_keeps_its_measured_masses_in_every_column() -> None:
+    fabrication = get_experiment("fabrication")
+    tasks = [study_task(fabrication, column=get_column(c)) for c in ("samara", "reproduction")]
+    for task in tasks:
+        assert task.simulation is not None and task.simulation.mass_model == "prototype"
+        assert task.simulation.prototype is not None
+        assert task.simulation.prototype.nut_mass == 8e-5
+    assert tasks[0] == tasks[1]
+
+
 def test_a_spec_stored_by_an_earlier_version_is_found_again() -> None:
     wanted = study_task(get_experiment("spin")).model_dump(mode="json")
     older = json.loads(json.dumps(wanted))

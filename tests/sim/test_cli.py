@@ -107,6 +107,23 @@ def test_simulate_at_the_validation_fidelity(tmp_path: Path) -> None:
         assert bad.exit_code == 2 and message in bad.output, (extra, bad.output)
 
 
+def test_simulate_takes_a_wall_rule_and_refuses_an_unknown_one(tmp_path: Path) -> None:
+    mesh = tmp_path / "disk.ply"
+    save_mesh(flat_disk(1.2), mesh)
+    common = ["simulate", "--mesh", str(mesh), "--steps", "20", "--grid", "15", "--json"]
+    finals = {}
+    for wall in ("bounce_back", "regularised"):
+        out = tmp_path / f"{wall}.npz"
+        result = runner.invoke(app, [*common, "--out", str(out), "--wall", wall])
+        assert result.exit_code == 0, result.output
+        payload = json.loads(result.stdout)
+        assert payload["wall"] == wall
+        finals[wall] = payload["final_velocity"][2]
+    assert finals["bounce_back"] != finals["regularised"]  # the rule reached the kernels
+    bad = runner.invoke(app, [*common, "--out", str(tmp_path / "x.npz"), "--wall", "slip"])
+    assert bad.exit_code == 2 and "bounce_back" in bad.output and "regularised" in bad.output
+
+
 def test_simulate_with_a_vein_flies_a_different_body(tmp_path: Path) -> None:
     from shared.shapes.procedural import procedural_targets
 

@@ -112,6 +112,47 @@ def test_the_paper_model_puts_the_nut_at_the_origin_and_the_shell_on_the_vertice
     np.testing.assert_allclose(model.nut + model.center, 0.0, atol=1e-15)
 
 
+def test_a_prototypes_masses_add_up_nut_wing_and_wire() -> None:
+    """A disk of paper with a wire along a diameter and the nut at its centre: the mass is
+    the three summed, the centre stays, the inertia is the disk's, the rod's and the nut's."""
+    from shared.schemas import PrototypeMasses
+
+    disk = flat_disk(2.0, rings=30, sectors=120)
+    masses = PrototypeMasses(
+        nut_mass=8e-5,
+        leaf_density=0.074,
+        wire_from=(-2.0, 0.0, 0.0),
+        wire_to=(2.0, 0.0, 0.0),
+        wire_density=1.58e-3,
+    )
+    spec = SimulationSpec(mass_model="prototype", prototype=masses)
+    model = mass_model(disk, np.array([9.0, 9.0, 9.0]), spec)  # the shot nut is not used
+    scale = spec.cells_per_unit * spec.dx
+    radius = 2.0 * scale
+    leaf = 0.074 * disk.area() * scale**2
+    wire = 1.58e-3 * 2 * radius
+    nut_inertia = 0.4 * 8e-5 * (NUT_RADIUS_CELLS * spec.dx) ** 2
+    assert model.mass == pytest.approx(8e-5 + leaf + wire, rel=1e-12)
+    np.testing.assert_allclose(model.center, 0.0, atol=1e-12)
+    rod = wire * (2 * radius) ** 2 / 12  # about an axis across it through its middle
+    assert model.inertia[2, 2] == pytest.approx(
+        0.5 * leaf * radius**2 + rod + nut_inertia, rel=0.01
+    )
+    assert model.inertia[1, 1] == pytest.approx(
+        0.25 * leaf * radius**2 + rod + nut_inertia, rel=0.01
+    )
+    assert model.inertia[0, 0] == pytest.approx(0.25 * leaf * radius**2 + nut_inertia, rel=0.01)
+    moved = SimulationSpec(
+        mass_model="prototype", prototype=masses.model_copy(update={"nut_at": (1.0, 0.0, 0.0)})
+    )
+    shifted = mass_model(disk, np.zeros(3), moved)
+    assert shifted.center[0] == pytest.approx(8e-5 * scale / model.mass, rel=1e-9)
+    with pytest.raises(ValueError, match="needs prototype masses"):
+        SimulationSpec(mass_model="prototype")
+    with pytest.raises(ValueError, match="not 'shell'"):
+        SimulationSpec(prototype=masses)
+
+
 def test_the_natural_anatomy_follows_the_shape_through_a_rotation_and_a_mirror() -> None:
     from shared.shapes.mesh import TriangleMesh
     from shared.shapes.procedural import procedural_targets

@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 
 from shared.errors import InfeasibleDesign, InvalidInput, SimulationDiverged
-from shared.schemas import InitialCondition, SimulationSpec
+from shared.schemas import InitialCondition, SimulationSpec, WallRule
 from shared.sim import simulate, simulate_batch
+from shared.sim.lattice import WALL_RULES
 from shared.sim.simulator import RunOptions
 from shared.sim.testing import flat_disk, flat_plate, single_wing, twisted_plate
 from shared.sim.trajectory import Trajectory
@@ -21,7 +22,9 @@ def test_seed_at_rest_without_gravity_stays_put(taichi_cpu: str) -> None:
     assert np.abs(traj.position).max() < 1e-9  # m
 
 
-def _held_plate_loads(kernels: str, n: int, speed: float, steps: int) -> np.ndarray:
+def _held_plate_loads(
+    kernels: str, n: int, speed: float, steps: int, wall: WallRule = "bounce_back"
+) -> np.ndarray:
     """(steps, 6) force and torque (lattice units) on a broadside square plate held in a
     uniform stream along +z."""
     from shared.sim.cutcells import Surface, make_cut_cells
@@ -35,6 +38,7 @@ def _held_plate_loads(kernels: str, n: int, speed: float, steps: int) -> np.ndar
         kernels=kernels,
         tau=0.5 + 3 * spec.viscosity * spec.dt / spec.dx**2,
         smagorinsky=spec.smagorinsky,
+        wall=wall,
     )
     params = np.zeros((1, 12), np.float32)
     params[0, 5] = speed
@@ -53,12 +57,17 @@ def _held_plate_loads(kernels: str, n: int, speed: float, steps: int) -> np.ndar
     return np.asarray(loads)
 
 
-@pytest.fixture(scope="module", params=["native", "taichi"])
+@pytest.fixture(
+    scope="module",
+    params=[(k, w) for k in ("native", "taichi") for w in WALL_RULES],
+    ids=lambda p: "-".join(p),
+)
 def held_plate(request: pytest.FixtureRequest) -> np.ndarray:
-    """Loads on the held plate, from each kernel implementation."""
-    if request.param == "taichi":
+    """Loads on the held plate, from each kernel implementation under each wall rule."""
+    kernels, wall = request.param
+    if kernels == "taichi":
         request.getfixturevalue("taichi_cpu")
-    return _held_plate_loads(request.param, 24, 0.02, 500)
+    return _held_plate_loads(kernels, 24, 0.02, 500, wall)
 
 
 def test_flat_plate_drag_coefficient_is_physical(held_plate: np.ndarray) -> None:
@@ -90,13 +99,14 @@ def test_falling_disk_reaches_a_terminal_velocity_far_below_free_fall(taichi_cpu
     assert np.abs(traj.angular_velocity).max() < 0.5  # a symmetric disk does not spin up
 
 
-def test_spinning_disk_in_still_air_slows_down_and_drags_the_air_along() -> None:
+@pytest.mark.parametrize("wall", WALL_RULES)
+def test_spinning_disk_in_still_air_slows_down_and_drags_the_air_along(wall: WallRule) -> None:
     """Sign check of the coupling: friction takes spin from the body and gives it to the air."""
     from shared.sim.rigid import mass_model
     from shared.sim.simulator import grid_center
 
     n = 24
-    spec = SimulationSpec(grid=n, steps=400, record_every=50, gravity=0.0)
+    spec = SimulationSpec(grid=n, steps=400, record_every=50, gravity=0.0, wall=wall)
     disk = flat_disk(2.0)
     spin = mass_model(disk, np.zeros(3), spec).inertia @ np.array([0.0, 0.0, 20.0])
     x, y, _ = np.meshgrid(*[np.arange(n) - grid_center(n)[0]] * 3, indexing="ij")
@@ -174,16 +184,17 @@ def test_identical_runs_are_identical_and_batch_matches_single(taichi_cpu: str) 
     assert batch[0].diagnostics["batch"] == 2.0  # type: ignore[union-attr]
 
 
-def _fly(kernels: str, threads: int | None = None) -> Trajectory:
-    spec = SimulationSpec(grid=20, steps=60, record_every=10)
+def _fly(kernels: str, threads: int | None = None, wall: WallRule = "bounce_back") -> Trajectory:
+    spec = SimulationSpec(grid=20, steps=60, record_every=10, wall=wall)
     alpha = InitialCondition(euler=(0.3, 0.2, 0.1), velocity=(0.3, 0.0, -0.5))
     options = RunOptions(kernels=kernels, threads=threads)  # type: ignore[arg-type]
     return simulate(single_wing(2.5), np.zeros(3), alpha, spec, options=options)
 
 
-def test_native_and_taichi_kernels_fly_the_same_seed(taichi_cpu: str) -> None:
+@pytest.mark.parametrize("wall", WALL_RULES)
+def test_native_and_taichi_kernels_fly_the_same_seed(taichi_cpu: str, wall: WallRule) -> None:
     """The two implementations of one scheme agree to float32 rounding over 60 steps."""
-    native, taichi = _fly("native"), _fly("taichi")
+    native, taichi = _fly("native", wall=wall), _fly("taichi", wall=wall)
     scale = np.abs(taichi.velocity).max()
     np.testing.assert_allclose(native.velocity, taichi.velocity, rtol=0, atol=1e-5 * scale)
     spin = np.abs(taichi.angular_velocity).max()

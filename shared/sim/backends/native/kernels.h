@@ -14,13 +14,13 @@ int samara_lbm_stream_f32(int nb, int n, const float *src32, const float *src16,
                           int positivity, float p_scale, int periodic, int threads);
 int samara_lbm_walls_f16(int nb, int n, const float *src32, const _Float16 *src16, float *dst32,
                          _Float16 *dst16, const float *params, int n_slots, const int *slot_cell,
-                         const int *slot_mask, const float *slot_q, float tau, float smag,
-                         int positivity, float p_scale, int periodic, int threads,
+                         const int *slot_mask, const float *slot_q, int wall_rule, float tau,
+                         float smag, int positivity, float p_scale, int periodic, int threads,
                          double *wall_load);
 int samara_lbm_walls_f32(int nb, int n, const float *src32, const float *src16, float *dst32,
                          float *dst16, const float *params, int n_slots, const int *slot_cell,
-                         const int *slot_mask, const float *slot_q, float tau, float smag,
-                         int positivity, float p_scale, int periodic, int threads,
+                         const int *slot_mask, const float *slot_q, int wall_rule, float tau,
+                         float smag, int positivity, float p_scale, int periodic, int threads,
                          double *wall_load);
 
 /* The cut-link kernel's buffers, kept from call to call (samara_cut_work_new/free). */

@@ -158,14 +158,15 @@ static inline void NAME(moments_at)(const float *s32, const PTYPE *s16, size_t t
 }
 
 /* The cut cells again, after samara_lbm_stream and from the same src: a pull along a cut
- * link bounces the cell's own outgoing f back off the moving wall; the momentum given to
- * the wall (Galilean-invariant exchange, Wen et al. 2014) is added to wall_load (B, 6):
- * force and torque about the centre of mass, summed in slot order. */
+ * link takes the wall's value by wall_rule (0: the cell's own outgoing f bounced back off
+ * the moving wall; 1: f rebuilt from the cell's own ρ and P at the wall's velocity); the
+ * momentum given to the wall (Galilean-invariant exchange, Wen et al. 2014) is added to
+ * wall_load (B, 6): force and torque about the centre of mass, summed in slot order. */
 int NAME(samara_lbm_walls)(int nb, int n, const float *src32, const PTYPE *src16, float *dst32,
                            PTYPE *dst16, const float *params, int n_slots, const int *slot_cell,
-                           const int *slot_mask, const float *slot_q, float tau, float smag,
-                           int positivity, float p_scale, int periodic, int threads,
-                           double *wall_load) {
+                           const int *slot_mask, const float *slot_q, int wall_rule,
+                           float tau, float smag, int positivity, float p_scale, int periodic,
+                           int threads, double *wall_load) {
     const size_t total = (size_t)nb * n * n * n;
     const float p_inv = 1.0f / p_scale;
     float *loads = malloc((size_t)(n_slots > 0 ? n_slots : 1) * 6 * sizeof(float));
@@ -193,8 +194,13 @@ int NAME(samara_lbm_walls)(int nb, int n, const float *src32, const PTYPE *src16
                 const float f_out = rebuild(-cx, -cy, -cz, own[0], own[1], own[2], own[3],
                                             own_v2, own[4], own[5], own[6], own[7], own[8],
                                             own[9]);
-                f = f_out + 6.0f * weight_of(cx, cy, cz) * own[0] *
-                                dot_c(cx, cy, cz, uwx, uwy, uwz);
+                if (wall_rule == 1)
+                    f = rebuild(cx, cy, cz, own[0], uwx, uwy, uwz,
+                                uwx * uwx + uwy * uwy + uwz * uwz, own[4], own[5], own[6],
+                                own[7], own[8], own[9]);
+                else
+                    f = f_out + 6.0f * weight_of(cx, cy, cz) * own[0] *
+                                    dot_c(cx, cy, cz, uwx, uwy, uwz);
                 const float dpx = -cx * (f_out + f) - uwx * (f_out - f);
                 const float dpy = -cy * (f_out + f) - uwy * (f_out - f);
                 const float dpz = -cz * (f_out + f) - uwz * (f_out - f);

@@ -42,7 +42,7 @@ def _declare(lib: ctypes.CDLL) -> None:
         fn.restype = _i32
         fn = getattr(lib, f"samara_lbm_walls_{sfx}")
         fn.argtypes = [_i32, _i32, _ptr, _ptr, _ptr, _ptr, _ptr, _i32, _ptr, _ptr, _ptr]
-        fn.argtypes += [_f32, _f32, _i32, _f32, _i32, _i32, _ptr]
+        fn.argtypes += [_i32, _f32, _f32, _i32, _f32, _i32, _i32, _ptr]
         fn.restype = _i32
     lib.samara_lbm_health.argtypes = [_i32, _i32, _ptr, _ptr]
     lib.samara_lbm_velocity.argtypes = [_i32, _ptr]
@@ -110,13 +110,14 @@ class LatticeArgs:
         tau: float,
         smag: float,
         positivity: bool,
+        wall_rule: int,
         p_scale: float,
         half: bool,
         periodic: bool,
         threads: int | None,
     ) -> None:
         self.batch, self.n, self.tau, self.smag, self.p_scale = batch, n, tau, smag, p_scale
-        self.positivity = int(positivity)
+        self.positivity, self.wall_rule = int(positivity), int(wall_rule)
         self.p_dtype: type = np.float16 if half else np.float32
         self.periodic, self.threads = int(periodic), int(threads or 0)
         self.total = batch * n**3
@@ -165,13 +166,14 @@ class LatticeArgs:
         slot_q: np.ndarray,
         wall_load: np.ndarray,
     ) -> None:
-        """Redo the ``n_slots`` cut cells with bounce-back; add their load to ``wall_load``."""
+        """Redo the ``n_slots`` cut cells by the wall rule; add their load to ``wall_load``."""
         status = self._walls(
             *bound,
             n_slots,
             _p(slot_cell, np.int32, 4 * n_slots),
             _p(slot_mask, np.int32, n_slots),
             _p(slot_q, np.float32, 27 * n_slots),
+            self.wall_rule,
             self.tau,
             self.smag,
             self.positivity,

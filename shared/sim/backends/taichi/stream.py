@@ -1,10 +1,12 @@
 # mypy: disable-error-code="valid-type"
-"""Fused stream–collide of the moment-encoded D3Q27 lattice, with moving-wall bounce-back.
+"""Fused stream–collide of the moment-encoded D3Q27 lattice, with moving walls.
 
 Each step, each cell pulls f_i from x − c_i, rebuilt from that neighbour's ten
-stored moments (:mod:`shared.sim.lattice`); a link cut by the seed instead bounces the
-cell's own outgoing f_ī back, with the moving-wall term, and adds its momentum exchange
-to the body's force and torque; a pull from outside the domain takes the far-field
+stored moments (:mod:`shared.sim.lattice`); a link cut by the seed instead takes the
+wall's value by the wall rule (``wall_rule``, an index of ``lattice.WALL_RULES``: the
+cell's own outgoing f_ī bounced back with the moving-wall term, or f_i rebuilt from the
+cell's own ρ and P at the wall's velocity) and adds its momentum exchange to the body's
+force and torque; a pull from outside the domain takes the far-field
 equilibrium (ρ = 1, u = u_far). Then the regularised collision with second-order (Guo)
 forcing of the frame's body force −ρa, and the ten post-collision moments go to ``dst``.
 
@@ -236,6 +238,7 @@ def _general_cell(
     slot_mask: ti.template(),
     slot_q: ti.template(),
     wall_load: ti.template(),
+    wall_rule,
     n,
     tau,
     smag,
@@ -277,7 +280,24 @@ def _general_cell(
             f_out = _rebuild(
                 ti.static(OPPOSITE[i]), r0, vx0, vy0, vz0, own_v2, qxx, qyy, qzz, qxy, qxz, qyz
             )
-            f = f_out + 6.0 * ti.static(WEIGHTS[i]) * r0 * _dot_c(i, uwx, uwy, uwz)
+            if wall_rule == 1:
+                # the cell's own ρ and stress at the wall's velocity (lattice.WALL_RULES)
+                f = _rebuild(
+                    i,
+                    r0,
+                    uwx,
+                    uwy,
+                    uwz,
+                    uwx * uwx + uwy * uwy + uwz * uwz,
+                    qxx,
+                    qyy,
+                    qzz,
+                    qxy,
+                    qxz,
+                    qyz,
+                )
+            else:
+                f = f_out + 6.0 * ti.static(WEIGHTS[i]) * r0 * _dot_c(i, uwx, uwy, uwz)
             # momentum given to the wall (Galilean-invariant exchange, Wen et al. 2014)
             dpx = -ti.static(float(cx)) * (f_out + f) - uwx * (f_out - f)
             dpy = -ti.static(float(cy)) * (f_out + f) - uwy * (f_out - f)
@@ -363,6 +383,7 @@ def stream_border(
     slot_mask: ti.types.ndarray(),
     slot_q: ti.types.ndarray(),
     wall_load: ti.types.ndarray(),
+    wall_rule: ti.i32,
     nb: ti.i32,
     n: ti.i32,
     tau: ti.f32,
@@ -395,6 +416,7 @@ def stream_border(
                 slot_mask,
                 slot_q,
                 wall_load,
+                wall_rule,
                 n,
                 tau,
                 smag,
@@ -418,6 +440,7 @@ def stream_cut(
     slot_q: ti.types.ndarray(),
     counters: ti.types.ndarray(),
     wall_load: ti.types.ndarray(),
+    wall_rule: ti.i32,
     n: ti.i32,
     tau: ti.f32,
     smag: ti.f32,
@@ -425,7 +448,7 @@ def stream_cut(
     p_scale: ti.f32,
     p_dtype: ti.template(),
 ):
-    """The interior cut cells: bounce-back on their cut links and momentum exchange."""
+    """The interior cut cells: the wall rule on their cut links and momentum exchange."""
     p_inv = 1.0 / p_scale
     used = ti.min(counters[0], slot_cell.shape[0])
     for s in range(used):
@@ -445,6 +468,7 @@ def stream_cut(
                 slot_mask,
                 slot_q,
                 wall_load,
+                wall_rule,
                 n,
                 tau,
                 smag,
