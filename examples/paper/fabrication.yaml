@@ -10,7 +10,9 @@
 # shape, a wing of double-layered paper (0.074 kg/m²) and a steel wire 0.4 mm across (1.6 ×
 # 7.86 g/cm³ × its cross-section = 1.58 g/m) from (1.00, 4.60) to (0.28, 0.28) along the
 # leading edge. The public code's "40 %" nut share is not used by its mass sums: the nut is
-# the 0.08 g, the wing and the wire come on top (about 0.2 g in all).
+# the 0.08 g, the wing and the wire come on top (about 0.2 g in all). The public code stops no
+# flight for its speed; here a flight past the Mach limit is refused, and without the positivity
+# limiter (docs/fidelity.md §6) seed130, the start, leaves it at step 4650, so it is on.
 name: paper-fabrication
 kind: spin
 library: natural19768
@@ -33,6 +35,7 @@ simulation:
     wire_from: [1.00, 4.60, 0.01]
     wire_to: [0.28, 0.28, 0.01]
     wire_density: 1.5805e-3
+  positivity: true
   record_every: 150
 optimizer:
   kind: zerograds
