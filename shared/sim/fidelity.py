@@ -108,17 +108,22 @@ def run_fidelity(
     keys: Sequence[str] = BASE_SEEDS,
     log: Callable[[str], None] | None = None,
 ) -> list[FlightSummary]:
-    """Shoot and release each seed; write ``<key>.npz``, ``summary.json`` and figures."""
-    import json
-
-    from shared.errors import InfeasibleDesign, SimulationDiverged
+    """Shoot and release each seed; write ``<key>.npz``, ``summary.json`` and figures.
+    UnknownKey before anything flies if the library lacks one of ``keys``."""
+    from shared.errors import InfeasibleDesign, SimulationDiverged, UnknownKey
     from shared.schemas import ShapeWeights
     from shared.shapes.library import load_library
     from shared.shapes.seed import shoot_seed
     from shared.sim.simulator import simulate
 
-    out.mkdir(parents=True, exist_ok=True)
     library = load_library(library_ref, search_dirs=search_dirs)
+    unknown = [k for k in keys if k not in library.momenta]
+    if unknown:
+        raise UnknownKey(
+            f"library {library.name!r} has no seed(s): {', '.join(unknown)} (it has "
+            f"{', '.join(library.keys[:8])}{', ...' if len(library.keys) > 8 else ''})"
+        )
+    out.mkdir(parents=True, exist_ok=True)
     summaries: list[FlightSummary] = []
     trajectories: dict[str, Trajectory] = {}
     for key in keys:
@@ -141,6 +146,7 @@ def run_fidelity(
             )
             if log:
                 log(f"{key}: {exc}")
+            _write_summary(out, spec, summaries)
             continue
         traj.save_npz(out / f"{key}.npz")
         trajectories[key] = traj
@@ -153,21 +159,24 @@ def run_fidelity(
                 f"{key}: descent {summary.descent_speed:.2f} m/s, spin {summary.spin_rate:.1f} "
                 f"rad/s, {summary.pattern} ({traj.diagnostics['mlups']:.1f} MLUPS)"
             )
-        (out / "summary.json").write_text(
-            json.dumps(
-                {
-                    "spec": spec.model_dump(),
-                    "seeds": [asdict(s) for s in summaries],
-                    "measured": {
-                        k: {"descent_speed": v[0], "spin_rate": v[1], "source": v[2]}
-                        for k, v in MEASURED.items()
-                    },
-                },
-                indent=2,
-            )
-        )
+        _write_summary(out, spec, summaries)
         plot_fidelity(trajectories, summaries, out)  # after each seed: partial results stay usable
     return summaries
+
+
+def _write_summary(out: Path, spec: SimulationSpec, summaries: list[FlightSummary]) -> None:
+    """``summary.json``: the spec, a row per seed so far (diverged ones too), the measured."""
+    import json
+
+    payload = {
+        "spec": spec.model_dump(),
+        "seeds": [asdict(s) for s in summaries],
+        "measured": {
+            k: {"descent_speed": v[0], "spin_rate": v[1], "source": v[2]}
+            for k, v in MEASURED.items()
+        },
+    }
+    (out / "summary.json").write_text(json.dumps(payload, indent=2))
 
 
 def plot_fidelity(

@@ -288,3 +288,19 @@ def test_a_valid_blend_too_big_for_41_cubed_is_refused(tmp_path: Path, seeds_dir
     assert reach > 17.5
     assert "does not fit" in result.stderr and f"{reach:.1f} cells" in result.stderr
     assert "41³" in result.stderr
+
+
+def test_study_fidelity_keeps_a_row_for_a_seed_that_cannot_fly(tmp_path: Path) -> None:
+    out = tmp_path / "fidelity"
+    common = ["study", "fidelity", "--library", "builtin", "--grid", "12", "--steps", "20"]
+    result = runner.invoke(app, [*common, "--seeds", "single_wing", "--out", str(out), "--json"])
+    assert result.exit_code == 0, result.output
+    (row,) = json.loads(result.stdout)["seeds"]
+    assert row["key"] == "single_wing" and row["pattern"] == "infeasible"
+    assert "does not fit" in row["diverged"]
+    (stored,) = json.loads((out / "summary.json").read_text())["seeds"]
+    assert stored["pattern"] == "infeasible"  # the file has the row too
+    typo = tmp_path / "typo"
+    bad = runner.invoke(app, [*common, "--seeds", "single_wing,disk", "--out", str(typo)])
+    assert bad.exit_code == 2 and "has no seed(s): disk" in bad.output
+    assert not typo.exists()  # refused before anything flew
