@@ -282,20 +282,8 @@ def _general_cell(
             )
             if wall_rule == 1:
                 # the cell's own ρ and stress at the wall's velocity (lattice.WALL_RULES)
-                f = _rebuild(
-                    i,
-                    r0,
-                    uwx,
-                    uwy,
-                    uwz,
-                    uwx * uwx + uwy * uwy + uwz * uwz,
-                    qxx,
-                    qyy,
-                    qzz,
-                    qxy,
-                    qxz,
-                    qyz,
-                )
+                uw2 = uwx * uwx + uwy * uwy + uwz * uwz
+                f = _rebuild(i, r0, uwx, uwy, uwz, uw2, qxx, qyy, qzz, qxy, qxz, qyz)
             else:
                 f = f_out + 6.0 * ti.static(WEIGHTS[i]) * r0 * _dot_c(i, uwx, uwy, uwz)
             # momentum given to the wall (Galilean-invariant exchange, Wen et al. 2014)
