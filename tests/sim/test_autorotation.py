@@ -113,8 +113,8 @@ AUTOROTATION_DESCENT = 1.8
     reason="measured (docs/fidelity.md §6): at the default configuration (shell masses, "
     "41³, C = 0) seed70 glides (1.33 m/s, tail |ω_z| 0.9 rad/s, changing sense); no "
     "configuration tried makes 5 of the 7 single wings autorotate: the natural masses on a "
-    "1.5x finer lattice make 2 (seed70 15.2 rad/s at 1.53 m/s, seed90 24.4 at 1.79), four "
-    "species glide under every variant tried",
+    "1.5x finer lattice make 2 (seed70 15.2 rad/s at 1.53 m/s, seed90 24.4 at 1.79), the "
+    "paper prototype's masses scaled to 41³ make 2 others (seed100, seed120)",
 )
 def test_a_natural_single_wing_autorotates_at_the_default_configuration(seeds_dir: Path) -> None:
     """seed70 (Securidaca inappendiculata) released from rest at the default
