@@ -29,10 +29,29 @@ DEFAULT_VEIN_FRACTION = 0.3
 KERNELS_HELP = "the simulator backend: auto, native (C, CPU) or taichi (default: the settings')"
 """Help of ``--kernels`` (``shared.sim.backends``; ``Settings.kernels``, auto by default)."""
 
-MASS_MODEL_HELP = (
-    "how the mass is spread: shell, paper or natural (prototype: in a task file, with its masses)"
-)
+MASS_MODEL_HELP = "how the mass is spread: shell, paper, natural or prototype (default: the spec's)"
 """Help of ``--mass-model`` (``shared.sim.masses``)."""
+
+PROTOTYPE_HELP = "a JSON file of a built prototype's masses (SimulationSpec.prototype)"
+"""Help of ``--prototype``: it implies ``--mass-model prototype``."""
+
+
+def mass_fields(mass: str | None, prototype: Path | None) -> dict[str, Any]:
+    """The SimulationSpec fields of ``--mass-model`` and ``--prototype`` (the file read here;
+    the spec checks its fields and that it goes with the prototype model)."""
+    import json
+
+    fields: dict[str, Any] = {} if mass is None else {"mass_model": mass}
+    if prototype is not None:
+        try:
+            fields["prototype"] = json.loads(prototype.read_text(encoding="utf-8"))
+        except OSError as exc:
+            raise InvalidInput(f"--prototype {prototype}: {exc.strerror or exc}") from None
+        except ValueError as exc:
+            raise InvalidInput(f"--prototype {prototype} is not valid JSON: {exc}") from None
+        fields.setdefault("mass_model", "prototype")
+    return fields
+
 
 REFINE_HELP = "run the same flight on a lattice K times finer in space and time (K ≥ 1: 1.5, 2)"
 """Help of ``--refine``: --grid, --steps and --every count cells and steps at the default
@@ -115,6 +134,7 @@ def simulate_command(
         None, "--vein-fraction", help="share of the shell's mass on the --vein edge (0.3)"
     ),
     mass: str | None = typer.Option(None, "--mass-model", help=MASS_MODEL_HELP),
+    prototype: Path | None = typer.Option(None, "--prototype", help=PROTOTYPE_HELP),
     positivity: bool = typer.Option(False, "--positivity", help=POSITIVITY_HELP),
     wall: str = typer.Option("bounce_back", "--wall", help=WALL_HELP),
     euler: str | None = typer.Option(None, "--euler", help="Euler angles a,b,c (rad)"),
@@ -146,7 +166,7 @@ def simulate_command(
                 "arch": arch,
                 "record_every": max(1, min(100, steps // 10)),
                 "vein_fraction": vein_fraction or 0.0,
-                **({"mass_model": mass} if mass is not None else {}),
+                **mass_fields(mass, prototype),
                 "positivity": positivity,
                 "wall": wall,
             },
@@ -311,6 +331,7 @@ def fidelity_command(
     fidelity: str | None = typer.Option(None, "--fidelity", help=FIDELITY_HELP),
     seeds: str | None = typer.Option(None, "--seeds", help="keys, default seed00,...,seed70"),
     mass: str | None = typer.Option(None, "--mass-model", help=MASS_MODEL_HELP),
+    prototype: Path | None = typer.Option(None, "--prototype", help=PROTOTYPE_HELP),
     positivity: bool = typer.Option(False, "--positivity", help=POSITIVITY_HELP),
     wall: str = typer.Option("bounce_back", "--wall", help=WALL_HELP),
     as_json: bool = typer.Option(False, "--json", help="print one JSON object"),
@@ -328,7 +349,7 @@ def fidelity_command(
                 "grid": grid,
                 "steps": steps,
                 "record_every": max(1, min(50, steps // 20)),
-                **({"mass_model": mass} if mass is not None else {}),
+                **mass_fields(mass, prototype),
                 "positivity": positivity,
                 "wall": wall,
             },

@@ -304,3 +304,29 @@ def test_study_fidelity_keeps_a_row_for_a_seed_that_cannot_fly(tmp_path: Path) -
     bad = runner.invoke(app, [*common, "--seeds", "single_wing,disk", "--out", str(typo)])
     assert bad.exit_code == 2 and "has no seed(s): disk" in bad.output
     assert not typo.exists()  # refused before anything flew
+
+
+def test_simulate_flies_a_prototypes_masses_from_a_file(tmp_path: Path) -> None:
+    mesh = tmp_path / "disk.ply"
+    save_mesh(flat_disk(1.2), mesh)
+    masses = tmp_path / "prototype.json"
+    masses.write_text(json.dumps({"nut_mass": 1e-4, "leaf_density": 0.074}))
+    common = ["simulate", "--mesh", str(mesh), "--steps", "10", "--grid", "15"]
+    out = ["--out", str(tmp_path / "t.npz")]
+    result = runner.invoke(app, [*common, *out, "--prototype", str(masses), "--json"])
+    assert result.exit_code == 0, result.output
+    model = json.loads(result.stdout)["mass_model"]
+    scale = 3.0 * 0.005  # m per template unit at the default lattice
+    leaf = 0.074 * flat_disk(1.2).area() * scale**2
+    assert model["name"] == "prototype"
+    assert model["mass"] == pytest.approx(1e-4 + leaf, rel=1e-6)  # the PLY keeps float32
+    broken = tmp_path / "broken.json"
+    broken.write_text("{nut_mass: 1")
+    for extra, message in (
+        (["--prototype", str(broken)], "not valid JSON"),
+        (["--prototype", str(tmp_path / "none.json")], "--prototype"),
+        (["--prototype", str(masses), "--mass-model", "shell"], "not 'shell'"),
+        (["--mass-model", "prototype"], "needs prototype masses"),
+    ):
+        bad = runner.invoke(app, [*common, *out, *extra])
+        assert bad.exit_code == 2 and message in bad.output, (extra, bad.output)
