@@ -110,19 +110,15 @@ def run_fidelity(
 ) -> list[FlightSummary]:
     """Shoot and release each seed; write ``<key>.npz``, ``summary.json`` and figures.
     UnknownKey before anything flies if the library lacks one of ``keys``."""
-    from shared.errors import InfeasibleDesign, SimulationDiverged, UnknownKey
+    from shared.errors import InfeasibleDesign, SimulationDiverged
     from shared.schemas import ShapeWeights
     from shared.shapes.library import load_library
     from shared.shapes.seed import shoot_seed
     from shared.sim.simulator import simulate
 
     library = load_library(library_ref, search_dirs=search_dirs)
-    unknown = [k for k in keys if k not in library.momenta]
-    if unknown:
-        raise UnknownKey(
-            f"library {library.name!r} has no seed(s): {', '.join(unknown)} (it has "
-            f"{', '.join(library.keys[:8])}{', ...' if len(library.keys) > 8 else ''})"
-        )
+    for key in keys:
+        library.momentum(key)  # UnknownKey naming the seeds it has
     out.mkdir(parents=True, exist_ok=True)
     summaries: list[FlightSummary] = []
     trajectories: dict[str, Trajectory] = {}

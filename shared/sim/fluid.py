@@ -57,6 +57,8 @@ class Fluid(ABC):
         """Apply the positivity limiter in the collision (docs/fidelity.md §6)."""
         self.wall: WallRule = wall
         """How a pull along a cut link is filled (:data:`shared.sim.lattice.WALL_RULES`)."""
+        self.wall_index = WALL_RULES.index(wall)
+        """The rule as the kernels take it."""
         self.storage: Storage = storage
         self.periodic = bool(periodic)
         self.layout = StorageLayout(storage)

@@ -302,7 +302,7 @@ def test_study_fidelity_keeps_a_row_for_a_seed_that_cannot_fly(tmp_path: Path) -
     assert stored["pattern"] == "infeasible"  # the file has the row too
     typo = tmp_path / "typo"
     bad = runner.invoke(app, [*common, "--seeds", "single_wing,disk", "--out", str(typo)])
-    assert bad.exit_code == 2 and "has no seed(s): disk" in bad.output
+    assert bad.exit_code == 2 and "has no seed 'disk'" in bad.output
     assert not typo.exists()  # refused before anything flew
 
 

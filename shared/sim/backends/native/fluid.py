@@ -7,7 +7,6 @@ from typing import Any
 import numpy as np
 
 from shared.sim.fluid import Fluid
-from shared.sim.lattice import WALL_RULES
 
 
 class NativeFluid(Fluid):
@@ -25,7 +24,7 @@ class NativeFluid(Fluid):
             self.tau,
             self.smag,
             self.positivity,
-            WALL_RULES.index(self.wall),
+            self.wall_index,
             self.p_scale,
             self.storage == "mixed16",
             self.periodic,

@@ -7,7 +7,6 @@ from typing import Any
 import numpy as np
 
 from shared.sim.fluid import PARAMS_WIDTH, Fluid
-from shared.sim.lattice import WALL_RULES
 
 
 class TaichiFluid(Fluid):
@@ -63,7 +62,7 @@ class TaichiFluid(Fluid):
             walls.slot_mask,
             walls.slot_q,
             self.wall_load,
-            WALL_RULES.index(self.wall),
+            self.wall_index,
             self.batch,
             self.n,
             *common,
@@ -78,7 +77,7 @@ class TaichiFluid(Fluid):
                 cuts.slot_q,
                 cuts.counters,
                 self.wall_load,
-                WALL_RULES.index(self.wall),
+                self.wall_index,
                 self.n,
                 *common,
                 self._p_dtype,
