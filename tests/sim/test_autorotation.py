@@ -100,6 +100,27 @@ def test_paper_masses_fall_as_far_as_the_public_code(seeds_dir: Path) -> None:
     assert -flight.position[-1, 2] == pytest.approx(0.35, rel=0.10)
 
 
+@pytest.mark.slow
+def test_paper_masses_spin_as_fast_as_the_public_code(seeds_dir: Path) -> None:
+    """The peer check of the rotation: with the ``paper`` masses seed30, the start of the
+    paper's spin task, released level from rest spins up over 0.8 s (8000 steps) as the
+    public code's own solver flies the same shot shape on a CPU (docs/fidelity.md §6):
+    mean |ω_z| 13.2 rad/s over 0.5-0.8 s, one sense throughout, and a drop of 1.37 m; each
+    to 10 %. The drop alone (the check above) says nothing of the torques."""
+    from shared.shapes.library import load_library
+    from shared.shapes.seed import shoot_seed
+    from shared.sim import simulate
+
+    library = load_library("natural5000", search_dirs=[seeds_dir])
+    seed30 = shoot_seed(library, ShapeWeights(weights={"seed30": 1.0}))
+    spec = SimulationSpec(steps=8000, record_every=100, mass_model="paper")
+    flight = simulate(seed30.mesh, seed30.nut, InitialCondition(), spec)
+    spin = flight.angular_velocity[flight.t >= 0.5 - 1e-9, 2]
+    assert np.all(np.sign(spin) == np.sign(spin[0]))
+    assert np.abs(spin).mean() == pytest.approx(13.2, rel=0.10)
+    assert -flight.position[-1, 2] == pytest.approx(1.37, rel=0.10)
+
+
 AUTOROTATION_SPIN = 10.0
 """rad/s: the least mean |ω_z| over the last 30 % of a 1-s flight that counts as
 autorotation (issue criterion; measured maples turn at ~100 rad/s)."""
@@ -114,7 +135,8 @@ AUTOROTATION_DESCENT = 1.8
     "41³, C = 0) seed70 glides (1.33 m/s, tail |ω_z| 0.9 rad/s, changing sense); no "
     "configuration tried makes 5 of the 7 single wings autorotate: the natural masses on a "
     "1.5x finer lattice make 2 (seed70 15.2 rad/s at 1.53 m/s, seed90 24.4 at 1.79), the "
-    "paper prototype's masses scaled to 41³ make 2 others (seed100, seed120)",
+    "paper prototype's masses scaled to 41³ make 2 others (seed100, seed120); the paper's own "
+    "solver with its own masses makes 1 (seed120), as samara does with them",
 )
 def test_a_natural_single_wing_autorotates_at_the_default_configuration(seeds_dir: Path) -> None:
     """seed70 (Securidaca inappendiculata) released from rest at the default
