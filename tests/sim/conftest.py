@@ -3,9 +3,16 @@ implementations every lattice-level contract test runs against."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from pathlib import Path
+from typing import TYPE_CHECKING
+
 import pytest
 
 from shared.sim.backends import BACKENDS
+
+if TYPE_CHECKING:
+    from shared.shapes.seed import SeedShape
 
 
 @pytest.fixture(scope="session")
@@ -27,3 +34,15 @@ def kernels(request: pytest.FixtureRequest) -> str:
         pytest.skip(reason)
     backend.prepare("cpu")
     return str(request.param)
+
+
+@pytest.fixture
+def natural_seed(seeds_dir: Path) -> Callable[[str], SeedShape]:
+    """A natural seed of ``natural5000`` by key (``"seed70"``), shot by Exp* alone; skipped
+    where the library is absent."""
+    from shared.schemas import ShapeWeights
+    from shared.shapes.library import load_library
+    from shared.shapes.seed import shoot_seed
+
+    library = load_library("natural5000", search_dirs=[seeds_dir])
+    return lambda key: shoot_seed(library, ShapeWeights(weights={key: 1.0}))

@@ -6,15 +6,19 @@ minute to a minute with the native kernels).
 
 from __future__ import annotations
 
-from pathlib import Path
+from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pytest
 
-from shared.schemas import InitialCondition, ShapeWeights, SimulationSpec
+from shared.schemas import InitialCondition, SimulationSpec
 from shared.sim import FlightItem, simulate_batch
 from shared.sim.testing import flat_disk
 from shared.sim.trajectory import Trajectory
+
+if TYPE_CHECKING:
+    from shared.shapes.seed import SeedShape
 
 
 @pytest.mark.long
@@ -26,12 +30,11 @@ from shared.sim.trajectory import Trajectory
     "mass sits at mid-span and mid-chord (no leading-edge vein: shape-space seeds name none); "
     "it glides nut-first (tail |ω_z| ≈ 0.3-1 rad/s)",
 )
-def test_single_wing_autorotates_and_a_disk_does_not(seeds_dir: Path) -> None:
-    from shared.shapes.library import load_library
-    from shared.shapes.seed import shoot_seed
+def test_single_wing_autorotates_and_a_disk_does_not(
+    natural_seed: Callable[[str], SeedShape],
+) -> None:
 
-    library = load_library("natural5000", search_dirs=[seeds_dir])
-    seed70 = shoot_seed(library, ShapeWeights(weights={"seed70": 1.0}))
+    seed70 = natural_seed("seed70")
     spec = SimulationSpec(steps=10_000, record_every=50)
     wing, disk = simulate_batch(
         [
@@ -85,34 +88,32 @@ def test_a_wing_with_a_leading_edge_vein_autorotates_led_by_its_heavy_edge() -> 
 
 
 @pytest.mark.slow
-def test_paper_masses_fall_as_far_as_the_public_code(seeds_dir: Path) -> None:
+def test_paper_masses_fall_as_far_as_the_public_code(
+    natural_seed: Callable[[str], SeedShape],
+) -> None:
     """The peer check: with the public code's mass model (``paper``) seed70 falls from rest
     for 3000 steps (0.3 s) as far as the public code's own solver does, 0.35 m (its figure
     on a CPU), to 10 %: lattice, cut cells and coupling agree with the reference."""
-    from shared.shapes.library import load_library
-    from shared.shapes.seed import shoot_seed
     from shared.sim import simulate
 
-    library = load_library("natural5000", search_dirs=[seeds_dir])
-    seed70 = shoot_seed(library, ShapeWeights(weights={"seed70": 1.0}))
+    seed70 = natural_seed("seed70")
     spec = SimulationSpec(steps=3000, record_every=100, mass_model="paper")
     flight = simulate(seed70.mesh, seed70.nut, InitialCondition(), spec)
     assert -flight.position[-1, 2] == pytest.approx(0.35, rel=0.10)
 
 
 @pytest.mark.slow
-def test_paper_masses_spin_as_fast_as_the_public_code(seeds_dir: Path) -> None:
+def test_paper_masses_spin_as_fast_as_the_public_code(
+    natural_seed: Callable[[str], SeedShape],
+) -> None:
     """The peer check of the rotation: with the ``paper`` masses seed30, the start of the
     paper's spin task, released level from rest spins up over 0.8 s (8000 steps) as the
     public code's own solver flies the same shot shape on a CPU (docs/fidelity.md §6):
     mean |ω_z| 13.2 rad/s over 0.5-0.8 s, one sense throughout, and a drop of 1.37 m; each
     to 10 %. The drop alone (the check above) says nothing of the torques."""
-    from shared.shapes.library import load_library
-    from shared.shapes.seed import shoot_seed
     from shared.sim import simulate
 
-    library = load_library("natural5000", search_dirs=[seeds_dir])
-    seed30 = shoot_seed(library, ShapeWeights(weights={"seed30": 1.0}))
+    seed30 = natural_seed("seed30")
     spec = SimulationSpec(steps=8000, record_every=100, mass_model="paper")
     flight = simulate(seed30.mesh, seed30.nut, InitialCondition(), spec)
     spin = flight.angular_velocity[flight.t >= 0.5 - 1e-9, 2]
@@ -138,18 +139,17 @@ AUTOROTATION_DESCENT = 1.8
     "paper prototype's masses scaled to 41³ make 2 others (seed100, seed120); the paper's own "
     "solver with its own masses makes 1 (seed120), as samara does with them",
 )
-def test_a_natural_single_wing_autorotates_at_the_default_configuration(seeds_dir: Path) -> None:
+def test_a_natural_single_wing_autorotates_at_the_default_configuration(
+    natural_seed: Callable[[str], SeedShape],
+) -> None:
     """seed70 (Securidaca inappendiculata) released from rest at the default
     configuration for 1 s: over the last 0.3 s it spins about the vertical at 10 rad/s or
     more, never changing sense, and descends at 1.8 m/s or less."""
-    from shared.shapes.library import load_library
-    from shared.shapes.seed import shoot_seed
     from shared.sim import simulate
     from shared.sim.fidelity import summarise
     from shared.sim.rigid import mass_model
 
-    library = load_library("natural5000", search_dirs=[seeds_dir])
-    seed = shoot_seed(library, ShapeWeights(weights={"seed70": 1.0}))
+    seed = natural_seed("seed70")
     spec = SimulationSpec(steps=10_000, record_every=50)
     flight = simulate(seed.mesh, seed.nut, InitialCondition(), spec)
     center = mass_model(seed.mesh, seed.nut, spec).center / (spec.cells_per_unit * spec.dx)

@@ -169,18 +169,13 @@ def test_the_natural_anatomy_follows_the_shape_through_a_rotation_and_a_mirror()
     assert np.linalg.norm(plain.nut) < 0.1 * np.ptp(wing.vertices, axis=0).max()
 
 
-def test_a_natural_seeds_vein_is_the_same_in_its_mirror_image(seeds_dir) -> None:
+def test_a_natural_seeds_vein_is_the_same_in_its_mirror_image(natural_seed) -> None:
     """A single wing's stations cut into arcs more than π apart (the wing and a stray
     piece); the arc split must not take such a gap for a wrap of the angle."""
-    from shared.schemas import ShapeWeights
-    from shared.shapes.library import load_library
     from shared.shapes.mesh import TriangleMesh
-    from shared.shapes.seed import shoot_seed
     from shared.sim.anatomy import find_anatomy
 
-    seed = shoot_seed(
-        load_library("natural5000", search_dirs=[seeds_dir]), ShapeWeights(weights={"seed70": 1})
-    )
+    seed = natural_seed("seed70")
     faces = np.asarray(seed.mesh.faces)
     mirrored = TriangleMesh(seed.mesh.vertices * np.array([-1.0, 1.0, 1.0]), faces[:, ::-1])
     plain, other = find_anatomy(seed.mesh), find_anatomy(mirrored)
