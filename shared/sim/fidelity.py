@@ -15,7 +15,7 @@ import numpy as np
 
 from shared.schemas import InitialCondition, SimulationSpec
 from shared.shapes.mesh import TriangleMesh
-from shared.sim.trajectory import Trajectory
+from shared.sim.trajectory import TAIL_FRACTION, Trajectory
 
 BASE_SEEDS: tuple[str, ...] = tuple(f"seed{k}0" for k in range(8))
 """The paper's base seeds: the first specimen of species 0–7."""
@@ -31,7 +31,7 @@ MEASURED: dict[str, tuple[float, float | None, str]] = {
 class PatternThresholds:
     """Where one motion pattern ends and another begins (commented judgement calls)."""
 
-    tail_fraction: float = 0.3
+    tail_fraction: float = TAIL_FRACTION
     """Summaries average over this last share of the flight (past the release transient)."""
     spin_rad_s: float = 15.0
     """Below this mean |ω_z| a seed is not autorotating (a leaf tumbles at a few rad/s)."""
@@ -77,8 +77,7 @@ def summarise(
 ) -> FlightSummary:
     """Descent speed, spin, sway and pattern of one flight (``center_of_mass`` in template
     units, as the mesh)."""
-    n = len(traj.t)
-    tail = slice(max(0, int(n * (1 - thresholds.tail_fraction))), n)
+    tail = traj.tail(thresholds.tail_fraction)
     descent = float(-traj.velocity[tail, 2].mean())
     spin_z = traj.angular_velocity[tail, 2]
     spin = float(np.abs(spin_z).mean())

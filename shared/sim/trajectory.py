@@ -12,6 +12,11 @@ if TYPE_CHECKING:
     from shared.sim.rigid import MassModel
 
 
+TAIL_FRACTION = 0.3
+"""The last share of a flight that steady-state figures (tail spin, tail descent) average
+over: past the release transient, the window of the autorotation criterion."""
+
+
 @dataclass(eq=False)
 class Trajectory:
     """A simulated flight, sampled every ``record_every`` steps (and at the last step).
@@ -34,6 +39,12 @@ class Trajectory:
     """Scalars about the run: ``max_mach``, ``wall_seconds``, ``mlups``, ``steps``…"""
     mass_model: MassModel | None = None
     """The masses the seed flew with; None for a trajectory read back from a file."""
+
+    def tail(self, fraction: float = TAIL_FRACTION) -> slice:
+        """The samples of the last ``fraction`` of the flight, by sample index (the
+        records are evenly spaced in time but for the last); at least the last sample."""
+        n = len(self.t)
+        return slice(min(n - 1, max(0, int(n * (1 - fraction)))), n)
 
     @property
     def final_position(self) -> np.ndarray:

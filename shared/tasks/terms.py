@@ -134,6 +134,12 @@ _TERMS: tuple[Term, ...] = (
         lambda tr: _time_mean(tr.t, np.abs(tr.angular_velocity[:, 2])),
     ),
     Term(
+        "tail_abs_omega_z",
+        "rad/s",
+        "mean |ω_z| over the last 30 % of the flight (a steady spin, not one instant of a wobble)",
+        lambda tr: float(np.abs(tr.angular_velocity[tr.tail(), 2]).mean()),
+    ),
+    Term(
         "final_tilt",
         "rad",
         "angle between the body's z axis and the vertical at the end",

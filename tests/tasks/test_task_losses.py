@@ -76,6 +76,32 @@ def test_custom_is_weighted_sum_of_terms() -> None:
     assert get_task("custom").loss(tr, terms) == pytest.approx(2.0 + 2.5)
 
 
+def test_the_tail_spin_tells_a_steady_spin_from_a_wobble_caught_at_its_peak() -> None:
+    """Both flights end at ω_z = 20 rad/s, so the paper's spin loss (|ω_z| at the end)
+    ranks them equal; over the last 30 % one turns steadily at 20, the other swings
+    between −20 and +20 and averages |ω_z| ≈ 12.7 (2/π of 20)."""
+    n = 101
+    t = np.linspace(0.0, 1.0, n)
+    steady = np.full(n, 20.0)
+    wobble = 20.0 * np.cos(2 * np.pi * 10 * (t - 1.0))  # ten swings a second, +20 at the end
+
+    def spinning(omega_z: np.ndarray) -> Trajectory:
+        return Trajectory(
+            t=t,
+            position=np.zeros((n, 3)),
+            rotation=np.repeat(np.eye(3)[None], n, axis=0),
+            velocity=np.zeros((n, 3)),
+            angular_velocity=np.stack([np.zeros(n), np.zeros(n), omega_z], axis=1),
+        )
+
+    tail = [LossTerm(term="tail_abs_omega_z")]
+    custom, spin = get_task("custom"), get_task("spin")
+    assert spin.loss(spinning(steady)) == pytest.approx(spin.loss(spinning(wobble)))
+    assert custom.loss(spinning(steady), tail) == pytest.approx(20.0)
+    # the tail is samples 70..100 of 101; the mean of |cos| over whole swings is 2/π
+    assert custom.loss(spinning(wobble), tail) == pytest.approx(20.0 * 2 / np.pi, rel=0.05)
+
+
 def test_metrics_hold_every_term() -> None:
     tr = flight((1.0, 2.0, -2.0), (0.0, 0.0, 4.0), duration=2.0)
     metrics = get_task("spin").metrics(tr)
