@@ -15,7 +15,7 @@ import numpy as np
 
 from shared.errors import InvalidInput, UnknownKey
 from shared.schemas import LossTerm
-from shared.sim.trajectory import Trajectory
+from shared.sim.trajectory import TAIL_FRACTION, Trajectory
 
 
 @dataclass(frozen=True)
@@ -136,7 +136,8 @@ _TERMS: tuple[Term, ...] = (
     Term(
         "tail_abs_omega_z",
         "rad/s",
-        "mean |ω_z| over the last 30 % of the flight (a steady spin, not one instant of a wobble)",
+        f"mean |ω_z| over the last {TAIL_FRACTION:.0%} of the flight (a steady spin, not one "
+        "instant of a wobble)",
         lambda tr: float(np.abs(tr.angular_velocity[tr.tail(), 2]).mean()),
     ),
     Term(

@@ -33,7 +33,6 @@ if TYPE_CHECKING:
 def test_single_wing_autorotates_and_a_disk_does_not(
     natural_seed: Callable[[str], SeedShape],
 ) -> None:
-
     seed70 = natural_seed("seed70")
     spec = SimulationSpec(steps=10_000, record_every=50)
     wing, disk = simulate_batch(
