@@ -24,6 +24,7 @@ _TOPICS = (
     "paper",
     "compare",
     "service",
+    "tasks",
 )
 """Modules of this package that add commands."""
 

@@ -1,0 +1,45 @@
+"""``samara tasks``: the design-task kinds and the loss vocabulary a task file may use."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import typer
+
+from cli.apps import app
+from cli.output import command_errors, emit
+
+
+def _loss_formula(terms: Any) -> str:
+    return " ".join(f"{t.coefficient:+g}·{t.term}" for t in terms) or "the task's own terms"
+
+
+@app.command("tasks")
+def list_tasks(
+    as_json: bool = typer.Option(False, "--json", help="print one JSON object"),
+) -> None:
+    """The task kinds (their flight length and loss) and the terms a custom loss can weigh."""
+    with command_errors():
+        from shared.tasks import TASKS, TERMS
+
+        tasks = [
+            {
+                "kind": task.kind,
+                "description": task.description,
+                "steps": task.steps,
+                "loss": [t.model_dump() for t in task.fixed_terms],
+            }
+            for task in TASKS.values()
+        ]
+        terms = [{"name": t.name, "unit": t.unit, "doc": t.doc} for t in TERMS.values()]
+        width = max(len(t["name"]) for t in terms)
+        human = "\n".join(
+            ["task kinds (loss = Σ coefficient·term, lower is better):"]
+            + [
+                f"  {task.kind:<10} {task.steps:>6} steps  {_loss_formula(task.fixed_terms)}"
+                for task in TASKS.values()
+            ]
+            + ["loss terms (a custom task file's `loss_terms`):"]
+            + [f"  {t['name']:<{width}}  {t['unit']:<5}  {t['doc']}" for t in terms]
+        )
+        emit({"tasks": tasks, "terms": terms}, as_json, human=human)
