@@ -2,15 +2,20 @@
 
 from __future__ import annotations
 
-from typing import Any
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import typer
 
 from cli.apps import app
 from cli.output import command_errors, emit
 
+if TYPE_CHECKING:
+    from shared.schemas import LossTerm
 
-def _loss_formula(terms: Any) -> str:
+
+def _loss_formula(terms: Sequence[LossTerm]) -> str:
+    """``-1·final_z``; a custom task's terms come from its task file."""
     return " ".join(f"{t.coefficient:+g}·{t.term}" for t in terms) or "the task's own terms"
 
 
