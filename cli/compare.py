@@ -41,7 +41,8 @@ def study_optimizers(
     with command_errors():
         from cli.paper import runner_for
         from services.comparison import comparison_table, run_comparison
-        from services.paper import check_evaluation, with_budget
+        from services.paper.evaluation import check_evaluation
+        from services.paper.experiments import with_budget
         from shared.tasks.files import load_task_file
 
         started = time.perf_counter()

@@ -57,7 +57,7 @@ class PoolStudy:
         self.path.write_text(json.dumps(self.state, indent=1))
 
     def run_task(self, spec: TaskSpec) -> Any:
-        from services.paper import HistoryPoint, TaskOutcome, as_current
+        from services.paper.runner import HistoryPoint, TaskOutcome, as_current
         from shared.schemas import ShapeWeights
 
         wanted = spec.model_dump(mode="json")
@@ -100,7 +100,7 @@ class PoolStudy:
         )
 
     def fly(self, specs: list[SampleSpec]) -> dict[str, Any]:
-        from services.paper import Flight
+        from services.paper.evaluation import Flight
 
         sims: dict[str, str] = self.state.setdefault("simulations", {})
         for x in specs:
@@ -150,7 +150,7 @@ def runner_for(config: Any) -> Any:
 
 
 def _human(report: dict[str, Any]) -> str:
-    from services.paper import evaluation_table
+    from services.paper.report import evaluation_table
 
     lines = [
         f"task {report['task_id']}: {report['status']} after {report['iterations']} iterations, "
@@ -203,18 +203,16 @@ def study_paper(
 ) -> None:
     """Run one of the paper's experiments and re-fly its designs under fresh α."""
     with command_errors():
-        from services.paper import (
+        from services.paper.evaluation import check_evaluation
+        from services.paper.experiments import (
             DEFAULT_COLUMN,
-            EmbeddedStudy,
-            check_evaluation,
-            evaluation_table,
             get_column,
             get_experiment,
-            run_study,
-            study_lock,
             study_task,
-            write_figures,
         )
+        from services.paper.figures import write_figures
+        from services.paper.report import evaluation_table
+        from services.paper.runner import EmbeddedStudy, run_study, study_lock
 
         started = time.perf_counter()
         chosen = get_experiment(experiment)

@@ -3,7 +3,7 @@
 Each optimiser variant (:data:`shared.optim.registry.VARIANTS`) runs the same task, at the
 same budget of iterations × samples, from several seeds; every run's recommendation (the
 task's best design) and the start are then flown again under one shared set of fresh
-launches α, drawn as the paper study draws its re-flights (:func:`services.paper.reflight_alphas`).
+launches α, drawn as the paper study draws its re-flights (:func:`services.paper.evaluation.reflight_alphas`).
 A variant is judged by the re-evaluated mean losses of its runs (median and spread over the
 seeds), never by the lucky sample that made a run's best loss.
 
@@ -21,16 +21,14 @@ from typing import Any
 
 import numpy as np
 
-from services.paper import (
+from services.paper.evaluation import (
     Design,
-    EmbeddedStudy,
-    SpecRunner,
     design_losses,
     reflight_alphas,
     reflight_specs,
     start_weights,
-    study_lock,
 )
+from services.paper.runner import EmbeddedStudy, SpecRunner, study_lock
 from shared.errors import InvalidInput
 from shared.optim.registry import variant
 from shared.schemas import TaskSpec

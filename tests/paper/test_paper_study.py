@@ -16,22 +16,24 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from services.paper import (
-    EXPERIMENTS,
-    PAPER_TASKS,
+from services.paper.evaluation import (
     Design,
     Flight,
-    as_current,
     check_evaluation,
     evaluation,
-    get_column,
-    get_experiment,
     reflight_alphas,
     reflight_id,
     reflight_specs,
     study_designs,
+)
+from services.paper.experiments import (
+    EXPERIMENTS,
+    PAPER_TASKS,
+    get_column,
+    get_experiment,
     study_task,
 )
+from services.paper.runner import as_current
 from shared.errors import InvalidInput, UnknownKey
 from shared.optim.batch import spec_fingerprint
 from shared.optim.space import WeightSpace
