@@ -2,19 +2,17 @@
 
 :class:`CutCells` is the interface, as :class:`shared.sim.fluid.Fluid` is for the air: each
 simulator backend (:mod:`shared.sim.backends`) has its implementation in its own
-sub-package and makes it with ``make_cut_cells``.
+sub-package and makes it with ``make_cut_cells``; this module imports no backend (the
+seam runs one way: backends import the interface).
 """
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, ClassVar
+from typing import ClassVar
 
 import numpy as np
-
-if TYPE_CHECKING:
-    from shared.sim.backends import Kernels
 
 SLOTS_PER_AREA = 6.0
 """Initial cut-cell capacity per cell² of surface (a shell touches ~2–4 cells per cell²)."""
@@ -116,19 +114,3 @@ def mask_grid(batch: int, n: int, cells: np.ndarray, masks: np.ndarray) -> np.nd
         masks[: len(cells)].astype(np.int64) & 0xFFFFFFFF
     )
     return out
-
-
-def make_cut_cells(
-    n: int,
-    batch: int,
-    surface: Surface,
-    areas: np.ndarray,
-    *,
-    kernels: Kernels,
-    threads: int | None = None,
-) -> CutCells:
-    """Cut cells alone (tests, tools) on the CPU: ``kernels`` a backend's name or ``auto``
-    (:func:`shared.sim.backends.select_backend`); arguments as for :class:`CutCells`."""
-    from shared.sim.backends import select_backend
-
-    return select_backend(kernels, "cpu", threads).make_cut_cells(n, batch, surface, areas)

@@ -1,7 +1,8 @@
 """The air: B lattices of n³ cells in moment-encoded storage, advanced one step at a time.
 
 :class:`Fluid` is the interface; each simulator backend (:mod:`shared.sim.backends`) has its
-implementation in its own sub-package and makes it with ``make_fluid``. Call order:
+implementation in its own sub-package and makes it with ``make_fluid``; this module
+imports no backend (the seam runs one way: backends import the interface). Call order:
 construct (state uniform at rest in the far field), then per step ``set_params`` →
 ``step(cuts)`` → ``take_wall_load``; ``health`` and the state accessors whenever wanted.
 Every implementation holds the same layout (see :mod:`shared.sim.backends.taichi.stream`),
@@ -20,7 +21,6 @@ from shared.sim.lattice import P_SCALE, WALL_RULES, Storage, StorageLayout
 
 if TYPE_CHECKING:
     from shared.schemas import WallRule
-    from shared.sim.backends import Kernels
     from shared.sim.cutcells import CutCells
 
 PARAMS_WIDTH = 12
@@ -142,13 +142,3 @@ class Fluid(ABC):
             np.ascontiguousarray(np.moveaxis(m, -1, 0).reshape(-1)),
             np.ascontiguousarray(np.moveaxis(scaled, -1, 0).reshape(-1)),
         )
-
-
-def make_fluid(n: int, batch: int = 1, *, kernels: Kernels, **kw: Any) -> Fluid:
-    """A fluid alone (tests, tools) on the CPU: ``kernels`` a backend's name or ``auto``
-    (:func:`shared.sim.backends.select_backend`); ``kw`` as for :class:`Fluid`, and
-    ``threads``."""
-    from shared.sim.backends import select_backend
-
-    threads = kw.pop("threads", None)
-    return select_backend(kernels, "cpu", threads).make_fluid(n, batch, **kw)

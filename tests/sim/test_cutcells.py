@@ -18,8 +18,8 @@ def _rotation(seed: int) -> np.ndarray:
 def _cuts(
     kernels: str, n: int, verts: np.ndarray, faces: np.ndarray, rot: np.ndarray, center: np.ndarray
 ):
-    from shared.sim.cutcells import Surface, make_cut_cells
-    from shared.sim.fluid import make_fluid
+    from shared.sim.backends import make_cut_cells, make_fluid
+    from shared.sim.cutcells import Surface
 
     fluid = make_fluid(n, 1, kernels=kernels, tau=0.6)
     params = np.zeros((1, 12), np.float32)
@@ -119,8 +119,8 @@ def test_cut_links_follow_the_surface_area(kernels: str) -> None:
 def test_growing_the_capacities_changes_no_link(kernels: str) -> None:
     """Capacities sized for a quarter of the surface overflow on the first update; after
     they grow, this update and the next give the links and cut cells of ones sized right."""
-    from shared.sim.cutcells import Surface, make_cut_cells
-    from shared.sim.fluid import make_fluid
+    from shared.sim.backends import make_cut_cells, make_fluid
+    from shared.sim.cutcells import Surface
 
     verts, faces = _icosphere(6.0)
     surface = Surface(verts, faces, np.zeros(len(verts)), np.zeros(len(faces)))

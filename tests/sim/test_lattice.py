@@ -56,7 +56,7 @@ def _taylor_green(n: int, u0: float) -> tuple[np.ndarray, np.ndarray, float]:
 
 @pytest.mark.parametrize("storage", ["mixed16", pytest.param("float32", marks=pytest.mark.slow)])
 def test_taylor_green_energy_decays_at_2_nu_k2(kernels: str, storage: Storage) -> None:
-    from shared.sim.fluid import make_fluid
+    from shared.sim.backends import make_fluid
 
     n, nu = 16, 0.04  # a larger lattice viscosity than flight (τ = 0.62): a resolved decay
     fluid = make_fluid(n, 1, kernels=kernels, tau=0.5 + 3 * nu, storage=storage, periodic=True)
@@ -80,7 +80,7 @@ def test_taylor_green_at_the_flight_settings_decays_at_the_molecular_rate(kernel
     speed scale), 16³, 1000 steps (the energy falls by about 7 %), fitted past the first
     100. A subgrid term that acts on smooth flow shows here (C = 0.14: 4.5× the rate)."""
     from shared.schemas import SimulationSpec
-    from shared.sim.fluid import make_fluid
+    from shared.sim.backends import make_fluid
     from shared.sim.units import LatticeUnits
 
     spec = SimulationSpec()
@@ -127,7 +127,7 @@ def test_the_positivity_limiter_keeps_every_distribution_non_negative(kernels: s
     the first collision leaves negative f_i in the jump; with it none, and the stress it
     takes away damps the layers a little."""
     from shared.schemas import SimulationSpec
-    from shared.sim.fluid import make_fluid
+    from shared.sim.backends import make_fluid
     from shared.sim.units import LatticeUnits
 
     spec = SimulationSpec()
@@ -150,7 +150,7 @@ def test_the_positivity_limiter_leaves_smooth_flow_untouched(kernels: str) -> No
     """The flight-settings Taylor–Green vortex with and without the limiter: the same bits
     at every step, because no rebuilt f_i comes near zero."""
     from shared.schemas import SimulationSpec
-    from shared.sim.fluid import make_fluid
+    from shared.sim.backends import make_fluid
     from shared.sim.units import LatticeUnits
 
     spec = SimulationSpec()
@@ -169,7 +169,8 @@ def test_the_positivity_limiter_leaves_smooth_flow_untouched(kernels: str) -> No
 
 def test_empty_translating_domain_stays_uniform(kernels: str) -> None:
     """The frame accelerates (−ρa on the air) and the far field follows: no gradients."""
-    from shared.sim.fluid import PARAMS_WIDTH, make_fluid
+    from shared.sim.backends import make_fluid
+    from shared.sim.fluid import PARAMS_WIDTH
 
     n = 16
     fluid = make_fluid(n, 1, kernels=kernels, tau=0.50018, smagorinsky=0.14)
@@ -197,7 +198,7 @@ def test_empty_translating_domain_stays_uniform(kernels: str) -> None:
 
 
 def test_health_sees_non_finite_cells_and_the_density_band(kernels: str) -> None:
-    from shared.sim.fluid import make_fluid
+    from shared.sim.backends import make_fluid
 
     n = 8
     fluid = make_fluid(n, 2, kernels=kernels, tau=0.6)  # type: ignore[arg-type]

@@ -27,8 +27,8 @@ def _held_plate_loads(
 ) -> np.ndarray:
     """(steps, 6) force and torque (lattice units) on a broadside square plate held in a
     uniform stream along +z."""
-    from shared.sim.cutcells import Surface, make_cut_cells
-    from shared.sim.fluid import make_fluid
+    from shared.sim.backends import make_cut_cells, make_fluid
+    from shared.sim.cutcells import Surface
     from shared.sim.simulator import grid_center
 
     spec = SimulationSpec(grid=n)

@@ -18,13 +18,17 @@ Importing this package imports no accelerator library.
 from __future__ import annotations
 
 import importlib
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
 
 from shared.errors import ConfigurationError, UnknownKey
 from shared.sim.backends.base import SimulatorBackend
 
 if TYPE_CHECKING:
     from shared.schemas import Arch
+    from shared.sim.cutcells import CutCells, Surface
+    from shared.sim.fluid import Fluid
 
 Kernels = str
 """Which simulator backend: ``auto`` or a name of :data:`BACKENDS` (``native``, ``taichi``)."""
@@ -104,6 +108,28 @@ def _device_arch(threads: int | None) -> str:
     return "cpu"
 
 
+def make_fluid(n: int, batch: int = 1, *, kernels: Kernels, **kw: Any) -> Fluid:
+    """A fluid alone (tests, tools) on the CPU: ``kernels`` a backend's name or ``auto``
+    (:func:`select_backend`); ``kw`` as for :class:`~shared.sim.fluid.Fluid`, and
+    ``threads``."""
+    threads = kw.pop("threads", None)
+    return select_backend(kernels, "cpu", threads).make_fluid(n, batch, **kw)
+
+
+def make_cut_cells(
+    n: int,
+    batch: int,
+    surface: Surface,
+    areas: np.ndarray,
+    *,
+    kernels: Kernels,
+    threads: int | None = None,
+) -> CutCells:
+    """Cut cells alone (tests, tools) on the CPU: ``kernels`` a backend's name or ``auto``
+    (:func:`select_backend`); arguments as for :class:`~shared.sim.cutcells.CutCells`."""
+    return select_backend(kernels, "cpu", threads).make_cut_cells(n, batch, surface, areas)
+
+
 for _package in IMPLEMENTATIONS:
     register_backend(importlib.import_module(f"{__name__}.{_package}").BACKEND)
 
@@ -114,6 +140,8 @@ __all__ = [
     "Kernels",
     "SimulatorBackend",
     "check_kernels",
+    "make_cut_cells",
+    "make_fluid",
     "register_backend",
     "resolve_kernels",
     "select_backend",
