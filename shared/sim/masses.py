@@ -119,12 +119,26 @@ MASS_MODELS: dict[str, Model] = {
     "natural": natural_model,
     "prototype": prototype_model,
 }
-"""The mass models by name (the one registry; ``SimulationSpec.mass_model`` checks it)."""
+"""The mass models by name (the one registry; a spec's ``mass_model`` is checked against it
+where the spec enters, :mod:`shared.tasks.vocabulary`)."""
 
 
 def get_mass_model(name: str) -> Model:
     """The model called ``name``, or UnknownKey (an InvalidInput) listing the known ones."""
     return lookup(MASS_MODELS, name, "mass model")
+
+
+def mass_model(
+    mesh: TriangleMesh,
+    nut: np.ndarray,
+    spec: SimulationSpec,
+    vein: np.ndarray | None = None,
+) -> MassModel:
+    """The mass properties of ``mesh`` (template units, scaled by ``spec.cells_per_unit``
+    cells of ``spec.dx`` m per unit) under the model ``spec.mass_model`` names
+    (:data:`MASS_MODELS`); ``nut`` (3,) is the shot nut, ``vein`` (k,) int vertex indices
+    of a leading-edge vein given with the seed (``spec.vein_fraction``)."""
+    return get_mass_model(spec.mass_model)(mesh, nut, spec, vein)
 
 
 def _scale(spec: SimulationSpec) -> float:

@@ -9,9 +9,6 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from shared.schemas import SimulationSpec
-from shared.shapes.mesh import TriangleMesh
-
 NUT_RADIUS_CELLS = 1.5
 """The nut is a point mass with the inertia of a solid sphere of this radius (cells)."""
 
@@ -44,21 +41,6 @@ class MassModel:
     def radius(self) -> float:
         """Largest distance of a vertex from the centre of mass, m (kept, as above)."""
         return float(np.linalg.norm(self.vertices, axis=1).max())
-
-
-def mass_model(
-    mesh: TriangleMesh,
-    nut: np.ndarray,
-    spec: SimulationSpec,
-    vein: np.ndarray | None = None,
-) -> MassModel:
-    """The mass properties of ``mesh`` (template units, scaled by ``spec.cells_per_unit``
-    cells of ``spec.dx`` m per unit) under the model ``spec.mass_model`` names (see
-    ``shared.sim.masses``); ``nut`` (3,) is the shot nut, ``vein`` (k,) int vertex indices
-    of a leading-edge vein given with the seed (``spec.vein_fraction``)."""
-    from shared.sim.masses import get_mass_model
-
-    return get_mass_model(spec.mass_model)(mesh, nut, spec, vein)
 
 
 def euler_matrix(euler: tuple[float, float, float] | np.ndarray) -> np.ndarray:

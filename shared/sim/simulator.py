@@ -29,7 +29,8 @@ from shared.sim.checks import (
     check_launch,
 )
 from shared.sim.lattice import Storage
-from shared.sim.rigid import Bodies, BodyState, MassModel, advance, euler_matrix, mass_model
+from shared.sim.masses import mass_model
+from shared.sim.rigid import Bodies, BodyState, MassModel, advance, euler_matrix
 from shared.sim.trajectory import Trajectory
 from shared.sim.units import LatticeUnits
 

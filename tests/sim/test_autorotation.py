@@ -146,7 +146,7 @@ def test_a_natural_single_wing_autorotates_at_the_default_configuration(
     more, never changing sense, and descends at 1.8 m/s or less."""
     from shared.sim import simulate
     from shared.sim.fidelity import summarise
-    from shared.sim.rigid import mass_model
+    from shared.sim.masses import mass_model
 
     seed = natural_seed("seed70")
     spec = SimulationSpec(steps=10_000, record_every=50)

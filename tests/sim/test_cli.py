@@ -252,7 +252,7 @@ def _reach_cells(
     from shared.schemas import ShapeWeights
     from shared.shapes.library import load_library
     from shared.shapes.seed import shoot_seed
-    from shared.sim.rigid import mass_model
+    from shared.sim.masses import mass_model
 
     seed = shoot_seed(load_library(library), ShapeWeights(weights=weights, mode=mode))
     return float(mass_model(seed.mesh, seed.nut, spec).radius / spec.dx)

@@ -10,7 +10,7 @@ from shared.errors import InfeasibleDesign
 from shared.schemas import InitialCondition, SimulationSpec
 from shared.sim import simulate
 from shared.sim.checks import FIT_MARGIN_CELLS, check_fit, fit_half_width, smallest_fitting_grid
-from shared.sim.rigid import mass_model
+from shared.sim.masses import mass_model
 from shared.sim.simulator import grid_center
 from shared.sim.testing import flat_disk
 

@@ -102,7 +102,7 @@ def test_falling_disk_reaches_a_terminal_velocity_far_below_free_fall(taichi_cpu
 @pytest.mark.parametrize("wall", WALL_RULES)
 def test_spinning_disk_in_still_air_slows_down_and_drags_the_air_along(wall: WallRule) -> None:
     """Sign check of the coupling: friction takes spin from the body and gives it to the air."""
-    from shared.sim.rigid import mass_model
+    from shared.sim.masses import mass_model
     from shared.sim.simulator import grid_center
 
     n = 24

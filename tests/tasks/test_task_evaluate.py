@@ -181,7 +181,7 @@ def test_the_boomerang_launches_upright_spinning_about_its_normal() -> None:
     from shared.schemas import LossSpec
     from shared.shapes.seed import shoot_seed
     from shared.sim import simulate
-    from shared.sim.rigid import mass_model
+    from shared.sim.masses import mass_model
     from shared.tasks.files import load_task_file
 
     examples = Path(__file__).resolve().parents[2] / "examples"
