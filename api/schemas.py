@@ -1,14 +1,16 @@
 """The REST resources: Base (shared fields) → Create (what a client sends) → Public (answers).
 
 Request bodies reuse the contracts of ``shared.schemas`` (a task is created from a
-``TaskSpec``); answers are built from store rows by the ``from_row`` constructors.
+``TaskSpec``), validated with the registries' names (:class:`EntryBody`): a request body is
+where a spec enters. Answers are built from store rows by the ``from_row`` constructors.
 """
 
 from __future__ import annotations
 
-from typing import Any, Generic, TypeVar
+from typing import Any, Generic, Self, TypeVar
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, model_validator
+from pydantic.functional_validators import ModelWrapValidatorHandler
 
 from shared.schemas import (
     LibraryName,
@@ -19,6 +21,7 @@ from shared.schemas import (
     TrajectorySummary,
 )
 from shared.store.models import SampleRow, TaskRow, WorkerRow
+from shared.tasks.vocabulary import entry_context
 
 T = TypeVar("T")
 
@@ -47,7 +50,23 @@ class TaskBase(BaseModel):
     kind: str
 
 
-class TaskCreate(TaskSpec):
+class EntryBody(BaseModel):
+    """A request body validated as a spec where it enters: with the registries' names in its
+    validation context (:func:`shared.tasks.vocabulary.entry_context`), in the same one
+    validation, so that an unknown task kind or mass model is refused like any other field
+    (422, the field named)."""
+
+    @model_validator(mode="wrap")
+    @classmethod
+    def _with_vocabulary(
+        cls, data: Any, handler: ModelWrapValidatorHandler[Self], info: ValidationInfo
+    ) -> Self:
+        if info.context is not None and "vocabulary" in info.context:
+            return handler(data)
+        return cls.model_validate(data, context={**(info.context or {}), **entry_context()})
+
+
+class TaskCreate(EntryBody, TaskSpec):
     """``POST /tasks``: a ``TaskSpec``."""
 
 
@@ -137,7 +156,7 @@ class TaskHistory(BaseModel):
     iterations: list[IterationPoint]
 
 
-class SimulationCreate(OneOffSimulation):
+class SimulationCreate(EntryBody, OneOffSimulation):
     """``POST /simulations``: one flight of one shape, outside any task."""
 
 

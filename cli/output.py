@@ -18,8 +18,8 @@ import typer
 from pydantic import ValidationError
 
 from shared.config import Settings
+from shared.contract import describe_validation_error
 from shared.errors import SamaraError
-from shared.schemas import describe_validation_error
 
 EXIT_USAGE = 2
 """Exit status of a command refused for bad input or a known failure."""

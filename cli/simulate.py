@@ -153,6 +153,7 @@ def simulate_command(
     with command_errors():
         from shared.schemas import InitialCondition, SimulationSpec
         from shared.sim.simulator import RunOptions, simulate
+        from shared.tasks.vocabulary import entry_context
 
         cfg = settings()
         if vein_fraction is not None and vein_edge is None:
@@ -170,7 +171,7 @@ def simulate_command(
                 "positivity": positivity,
                 "wall": wall,
             },
-            context={"limits": cfg.limits},
+            context=entry_context(limits=cfg.limits),
         ).refined(factor := refinement(refine, fidelity), cfg.limits)
         initial = InitialCondition(
             euler=parse_vector(euler, "--euler"),
@@ -342,6 +343,7 @@ def fidelity_command(
 
         from shared.schemas import SimulationSpec
         from shared.sim.fidelity import BASE_SEEDS, MEASURED, run_fidelity
+        from shared.tasks.vocabulary import entry_context
 
         cfg = settings()
         spec = SimulationSpec.model_validate(
@@ -353,7 +355,7 @@ def fidelity_command(
                 "positivity": positivity,
                 "wall": wall,
             },
-            context={"limits": cfg.limits},
+            context=entry_context(limits=cfg.limits),
         ).refined(refinement(refine, fidelity), cfg.limits)
         keys = tuple(k.strip() for k in seeds.split(",")) if seeds else BASE_SEEDS
         summaries = run_fidelity(

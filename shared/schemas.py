@@ -4,32 +4,32 @@ Units are SI unless a field says otherwise: angles in rad, velocities in m/s, an
 momentum in kg·m²/s, lengths in m. Every float field refuses NaN and infinities, and every
 refusal names the field.
 
-Checks that need outside knowledge (the seed keys of a library, the configured limits) run
-when a validation context supplies it::
+The contracts validate the form of data and know no registry: they sit below everything
+that imports them. Checks that need outside knowledge run when a validation context supplies
+it (:func:`validation_context`): the seed keys of a library, the configured limits, and the
+names the registries above hold (a :class:`Vocabulary`: the task kinds of
+``shared.tasks.catalog``, the mass models of ``shared.sim.masses``)::
 
-    TaskSpec.model_validate(data, context={"seed_keys": keys, "limits": settings.limits})
+    TaskSpec.model_validate(data, context=validation_context(keys, settings.limits, vocabulary))
+
+Where a spec enters the system (the API's request bodies, task files, the CLI's options, a
+job's payload) its entry point supplies the vocabulary (``shared.tasks.vocabulary``); a spec
+read back from the store was checked when it entered and is read by its form alone. The
+optimiser's part of a spec is in :mod:`shared.optimizer_spec`, the base types in
+:mod:`shared.contract`.
 """
 
 from __future__ import annotations
 
 import math
 from enum import StrEnum
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, Literal, Protocol
 
-from pydantic import (
-    AfterValidator,
-    BaseModel,
-    ConfigDict,
-    Field,
-    SerializeAsAny,
-    ValidationError,
-    ValidationInfo,
-    field_validator,
-    model_validator,
-)
-from pydantic_core import InitErrorDetails, PydanticCustomError
+from pydantic import AfterValidator, Field, ValidationInfo, field_validator, model_validator
 
+from shared.contract import Contract, Finite, Vec3
 from shared.errors import InvalidInput
+from shared.optimizer_spec import OptimizerSpec
 
 Arch = Literal["cpu", "cuda", "auto"]
 """Where a flight runs: the CPU, a CUDA device, or ``auto`` (a CUDA device where one
@@ -51,18 +51,30 @@ WEIGHT_SUM_CEILING = 64.0
 """The largest cap of an arbitrary weight sum accepted: the most bases a task may name."""
 
 
+class Vocabulary(Protocol):
+    """The names the registries above the contracts hold, for a validation context.
+
+    Each method returns quietly for a known name and raises a ValueError (an
+    :class:`~shared.errors.UnknownKey`) naming the known ones otherwise, so that a refusal
+    reads as before wherever the spec entered."""
+
+    def check_task_kind(self, kind: str) -> None:
+        """A design task's kind (``shared.tasks.catalog.TASKS``)."""
+        ...
+
+    def check_mass_model(self, name: str) -> None:
+        """A mass model's name (``shared.sim.masses.MASS_MODELS``)."""
+        ...
+
+
+def _vocabulary(info: ValidationInfo | None) -> Vocabulary | None:
+    context = info.context if info is not None else None
+    return (context or {}).get("vocabulary")
+
+
 def _at_default_sum(cap: float) -> bool:
     return cap == ARBITRARY_WEIGHT_SUM_MAX
 
-
-def _finite(x: float) -> float:
-    if not math.isfinite(x):
-        raise ValueError("must be a finite number")
-    return x
-
-
-Finite = Annotated[float, AfterValidator(_finite)]
-Vec3 = tuple[Finite, Finite, Finite]
 
 WeightSumCap = Annotated[
     Finite,
@@ -71,12 +83,6 @@ WeightSumCap = Annotated[
     Field(gt=0, le=WEIGHT_SUM_CEILING, exclude_if=_at_default_sum),
 ]
 """The cap of an arbitrary weight sum."""
-
-
-class Contract(BaseModel):
-    """Base of every contract: unknown fields are refused, values are frozen."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
 
 
 class WeightMode(StrEnum):
@@ -217,6 +223,7 @@ class SimulationSpec(Contract):
     )
     mass_model: str = Field(
         "shell",
+        max_length=64,
         description="how the mass is spread over the shape: shell, paper, natural or "
         "prototype (shared.sim.masses)",
     )
@@ -227,10 +234,10 @@ class SimulationSpec(Contract):
 
     @field_validator("mass_model")
     @classmethod
-    def _known_mass_model(cls, name: str) -> str:
-        from shared.sim.masses import get_mass_model
-
-        get_mass_model(name)  # InvalidInput (a ValueError) naming the known models
+    def _known_mass_model(cls, name: str, info: ValidationInfo) -> str:
+        vocabulary = _vocabulary(info)
+        if vocabulary is not None:
+            vocabulary.check_mass_model(name)  # UnknownKey (a ValueError) naming the models
         return name
 
     @model_validator(mode="after")
@@ -324,15 +331,16 @@ class AlphaDistribution(Contract):
     angular_momentum: UniformBox = UniformBox()
 
 
-def _known_task_kind(kind: str) -> str:
-    from shared.tasks.catalog import get_task
-
-    get_task(kind)  # UnknownKey (a ValueError) naming the known kinds
+def _known_task_kind(kind: str, info: ValidationInfo) -> str:
+    vocabulary = _vocabulary(info)
+    if vocabulary is not None:
+        vocabulary.check_task_kind(kind)  # UnknownKey (a ValueError) naming the known kinds
     return kind
 
 
 TaskKind = Annotated[str, Field(min_length=1, max_length=64), AfterValidator(_known_task_kind)]
-"""A design task's name, checked against the one registry, ``shared.tasks.catalog.TASKS``."""
+"""A design task's name; a validation context's vocabulary checks it against the one
+registry, ``shared.tasks.catalog.TASKS``."""
 
 
 class LossTerm(Contract):
@@ -347,131 +355,6 @@ class LossSpec(Contract):
 
     kind: TaskKind
     terms: list[LossTerm] = Field(default_factory=list, max_length=32)
-
-
-def _known_optimizer_kind(kind: str) -> str:
-    from shared.optim.registry import optimizer_class
-
-    optimizer_class(kind)  # UnknownKey (a ValueError) naming the known kinds
-    return kind
-
-
-OptimizerKind = Annotated[
-    str, Field(min_length=1, max_length=64), AfterValidator(_known_optimizer_kind)
-]
-"""An optimiser's name, checked against the one registry, ``shared.optim.registry.OPTIMIZERS``."""
-
-
-class OptimizerOptions(Contract):
-    """Base of an optimiser's own options: each optimiser class names its model
-    (``options_model``, in the optimiser's module) and that model alone checks them."""
-
-
-LEGACY_OPTIMIZER_DEFAULTS: dict[str, Any] = {
-    "sigma": 0.15,
-    "sigma_decay": 0.99,
-    "surrogate_hidden": 64,
-    "surrogate_steps": 100,
-    "surrogate_lr": 1e-2,
-    "weight_steps": 3,
-    "weight_lr": 1e-2,
-    "replay": False,
-    "antithetic": False,
-    "sigma_min": 0.0,
-    "replay_window": 4,
-    "replay_weighting": "own",
-    "max_redraws": 2,
-}
-"""The options an ``OptimizerSpec`` once carried flat, for every optimiser, and their
-defaults. A stored spec names all of them; one at its default means nothing to an optimiser
-that lacks it, and is dropped when such a spec is read again."""
-
-
-class OptimizerSpec(Contract):
-    """The optimiser: its kind, the fields every optimiser reads, and the kind's own options.
-
-    ``options`` are checked by the model of the kind's class (``ZeroGradsOptions``,
-    ``CMAESOptions``, …). For specs written before options had their own model, an option
-    given beside the common fields is moved under ``options``; one that the kind does not
-    have is refused, naming the kind's options (defaults of the paper's public code,
-    docs/architecture.md §6).
-    """
-
-    kind: OptimizerKind = "zerograds"
-    seed: int = Field(0, ge=0)
-    iterations: int = Field(100, ge=1, le=100_000)
-    probes: int = Field(5, ge=1, le=1024, description="probes per iteration")
-    alpha_draws: int = Field(1, ge=1, le=64, description="α draws per probe")
-    deterministic: bool = Field(False, description="fix α (the paper's Sec. 9.3 variant)")
-    options: SerializeAsAny[OptimizerOptions] = Field(
-        default_factory=OptimizerOptions, description="the kind's own options"
-    )
-
-    @model_validator(mode="before")
-    @classmethod
-    def _route_flat_options(cls, data: Any) -> Any:
-        if not isinstance(data, dict):
-            return data
-        flat = {k: v for k, v in data.items() if k not in cls.model_fields}
-        if not flat and isinstance(data.get("options"), OptimizerOptions):
-            return data
-        options_model = _options_model(data.get("kind", "zerograds"))
-        if options_model is None:
-            return data  # the kind's own validator names the known kinds
-        given = data.get("options") or {}
-        options = dict(given.model_dump() if isinstance(given, OptimizerOptions) else given)
-        kind = data.get("kind", "zerograds")
-        unknown: list[InitErrorDetails] = []
-        for name, value in flat.items():
-            if name in options_model.model_fields:
-                if name in options:
-                    raise ValueError(f"{name!r} is given both flat and under options")
-                options[name] = value
-            elif name not in LEGACY_OPTIMIZER_DEFAULTS or value != LEGACY_OPTIMIZER_DEFAULTS[name]:
-                known = ", ".join(options_model.model_fields) or "none"
-                message = f"optimiser {kind!r} has no option {name!r} (its options: {known})"
-                unknown.append(
-                    {
-                        "type": PydanticCustomError("unknown_option", message),
-                        "loc": (name,),
-                        "input": value,
-                    }
-                )
-        common = {k: v for k, v in data.items() if k in cls.model_fields}
-        if not flat:
-            return common | {"options": options}
-        # validated here, so that a refusal names the field where it was given
-        errors: list[Any] = []
-        try:
-            validated: OptimizerOptions | None = options_model.model_validate(options)
-        except ValidationError as exc:
-            validated = None
-            for err in exc.errors():
-                where = tuple(err["loc"])
-                if where and where[0] not in flat:
-                    where = ("options", *where)
-                errors.append({**err, "loc": where})
-        if errors or unknown:
-            raise ValidationError.from_exception_data(cls.__name__, errors + unknown)
-        return common | {"options": validated}
-
-    @field_validator("options", mode="wrap")
-    @classmethod
-    def _kind_options(cls, value: Any, handler: Any, info: ValidationInfo) -> OptimizerOptions:
-        options_model = _options_model(info.data.get("kind")) if "kind" in info.data else None
-        if options_model is None:
-            return OptimizerOptions()  # the kind was refused already
-        if isinstance(value, options_model):
-            return value
-        return options_model.model_validate(value)
-
-
-def _options_model(kind: Any) -> type[OptimizerOptions] | None:
-    """The options model of an optimiser kind; None when the kind is unknown."""
-    from shared.optim.registry import OPTIMIZERS
-
-    cls = OPTIMIZERS.get(kind) if isinstance(kind, str) else None
-    return None if cls is None else cls.options_model
 
 
 class TaskSpec(Contract):
@@ -612,20 +495,15 @@ class SampleResult(Contract):
     error: str | None = None
 
 
-def validation_context(seed_keys: Any = None, limits: Any = None) -> dict[str, Any]:
-    """The context dict that enables the library- and limit-aware checks."""
+def validation_context(
+    seed_keys: Any = None, limits: Any = None, vocabulary: Vocabulary | None = None
+) -> dict[str, Any]:
+    """The context dict that enables the library-, limit- and registry-aware checks."""
     ctx: dict[str, Any] = {}
     if seed_keys is not None:
         ctx["seed_keys"] = seed_keys
     if limits is not None:
         ctx["limits"] = limits
+    if vocabulary is not None:
+        ctx["vocabulary"] = vocabulary
     return ctx
-
-
-def describe_validation_error(exc: ValidationError, top: str = "input") -> str:
-    """One line naming each refused field: ``weights.seed00: must be a finite number; …``."""
-    parts = []
-    for err in exc.errors():
-        where = ".".join(str(p) for p in err.get("loc", ())) or top
-        parts.append(f"{where}: {err.get('msg', 'invalid')}")
-    return "; ".join(parts)

@@ -23,10 +23,12 @@ from typing import Any, TypeVar
 from pydantic import ValidationError
 from sqlalchemy.exc import OperationalError
 
+from shared.contract import describe_validation_error
 from shared.errors import UnknownKey
 from shared.queueing import NOOP_JOB, SAMPLE_JOB, payload_sample_id
-from shared.schemas import SampleResult, SampleSpec, describe_validation_error
+from shared.schemas import SampleResult, SampleSpec
 from shared.store import samples
+from shared.tasks.vocabulary import entry_context
 from worker.context import WorkerContext, current
 from worker.noop import noop_result
 
@@ -106,7 +108,8 @@ def process_sample(ctx: WorkerContext, sample_id: str, evaluate: Evaluator) -> d
         log.info("sample %s not run: %s", sample_id, outcome.value)
         return {"sample_id": sample_id, "outcome": outcome.value}
     try:
-        spec = SampleSpec.model_validate(stored)
+        # a job's payload is where a sample enters the worker: the registries' names too
+        spec = SampleSpec.model_validate(stored, context=entry_context())
     except ValidationError as exc:  # no retry reads it better: the sample fails
         with ctx.store.session() as s:
             samples.fail(s, sample_id, f"unreadable sample spec: {describe_validation_error(exc)}")

@@ -21,14 +21,8 @@ from shared.errors import Conflict, InvalidInput
 from shared.optim.base import Evaluation, Optimizer, Sample
 from shared.optim.codec import decode_rng, encode_rng
 from shared.optim.space import WeightSpace
-from shared.schemas import (
-    LEGACY_OPTIMIZER_DEFAULTS,
-    InitialCondition,
-    OptimizerOptions,
-    OptimizerRole,
-    ShapeWeights,
-    TaskSpec,
-)
+from shared.optimizer_spec import LEGACY_OPTIMIZER_DEFAULTS, OptimizerOptions
+from shared.schemas import InitialCondition, OptimizerRole, ShapeWeights, TaskSpec
 from shared.tasks.resolve import alpha_for, check_task_spec
 from shared.tasks.sampling import nominal_alpha, sample_alpha
 

@@ -19,12 +19,12 @@ from collections import defaultdict
 from typing import Any, ClassVar
 
 import numpy as np
-from pydantic import Field
 
 from shared.errors import InvalidInput
 from shared.optim.batch import BatchOptimizer, Outcome, Point
 from shared.optim.codec import derived_seed
-from shared.schemas import Finite, OptimizerOptions, ShapeWeights, WeightMode
+from shared.optimizer_spec import CMAESOptions, OptimizerOptions
+from shared.schemas import ShapeWeights, WeightMode
 
 _CMA_STREAM = 2
 """Stream index of pycma's normal numbers, apart from the α generator."""
@@ -36,12 +36,6 @@ _NEVER_STOP = {
     "tolstagnation": 10**9,
 }
 """The budget, not pycma's termination tests, ends a run."""
-
-
-class CMAESOptions(OptimizerOptions):
-    """CMA-ES's own options."""
-
-    sigma: Finite = Field(0.15, gt=0, description="initial step size, in the unit cube")
 
 
 class CMAESOptimizer(BatchOptimizer):

@@ -5,11 +5,7 @@ from __future__ import annotations
 from typing import Any, ClassVar
 
 from shared.optim.batch import BatchOptimizer, Outcome, Point
-from shared.schemas import OptimizerOptions
-
-
-class RandomSearchOptions(OptimizerOptions):
-    """Random search reads only the common fields."""
+from shared.optimizer_spec import OptimizerOptions, RandomSearchOptions
 
 
 class RandomSearch(BatchOptimizer):

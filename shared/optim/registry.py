@@ -4,19 +4,27 @@ from __future__ import annotations
 
 from typing import Any
 
-from shared.errors import InvalidInput
+from shared.errors import ConfigurationError, InvalidInput
 from shared.optim.batch import BatchOptimizer
 from shared.optim.cmaes import CMAESOptimizer
 from shared.optim.random_search import RandomSearch
 from shared.optim.tpe import TPEOptimizer
 from shared.optim.zerograds import ZeroGradsOptimizer
+from shared.optimizer_spec import OPTIONS_MODELS
 from shared.registry import lookup
 from shared.schemas import TaskSpec
 
 OPTIMIZERS: dict[str, type[BatchOptimizer]] = {
     cls.name: cls for cls in (ZeroGradsOptimizer, RandomSearch, CMAESOptimizer, TPEOptimizer)
 }
-"""Every optimiser kind, by its OptimizerSpec name."""
+"""Every optimiser kind, by its OptimizerSpec name: the implementations of the kinds the
+contract names (:data:`shared.optimizer_spec.OPTIONS_MODELS`), each reading its model."""
+
+if {k: c.options_model for k, c in OPTIMIZERS.items()} != OPTIONS_MODELS:
+    raise ConfigurationError(
+        "the optimisers and the kinds of OptimizerSpec disagree: "
+        f"{sorted(OPTIMIZERS)} against {sorted(OPTIONS_MODELS)}"
+    )
 
 
 VARIANTS: dict[str, tuple[str, dict[str, Any]]] = {

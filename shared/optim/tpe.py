@@ -17,11 +17,7 @@ import numpy as np
 
 from shared.optim.batch import BatchOptimizer, Outcome, Point
 from shared.optim.codec import derived_seed
-from shared.schemas import OptimizerOptions
-
-
-class TPEOptions(OptimizerOptions):
-    """TPE reads only the common fields (Optuna's defaults otherwise)."""
+from shared.optimizer_spec import OptimizerOptions, TPEOptions
 
 
 class TPEOptimizer(BatchOptimizer):

@@ -23,16 +23,16 @@ local objective, at the kernel's mode).
 
 from __future__ import annotations
 
-from typing import Any, ClassVar, Literal
+from typing import Any, ClassVar
 
 import numpy as np
-from pydantic import Field, model_validator
 
 from shared.optim.adam import Adam
 from shared.optim.batch import BatchOptimizer, Candidate, Outcome, Point
 from shared.optim.codec import decode_array, derived_seed, encode_array
 from shared.optim.surrogate import MLP
-from shared.schemas import Finite, OptimizerOptions, ShapeWeights
+from shared.optimizer_spec import OptimizerOptions, ZeroGradsOptions
+from shared.schemas import ShapeWeights
 
 _MLP_INIT_STREAM = 1
 """Stream index of the surrogate's initial parameters, apart from the asking generator."""
@@ -66,35 +66,6 @@ def importance_weights(
         log_w[j] = _log_gaussian(r, centre, sigma) - log_q
     w = np.exp(log_w - log_w.max())
     return w * (len(w) / w.sum())
-
-
-class ZeroGradsOptions(OptimizerOptions):
-    """ZeroGrads' own options (the paper's public code's defaults, docs/architecture.md §6)."""
-
-    sigma: Finite = Field(0.15, gt=0, description="initial probe spread")
-    sigma_decay: Finite = Field(0.99, gt=0, le=1, description="σ factor per iteration")
-    sigma_min: Finite = Field(0.0, ge=0, description="floor of the σ schedule")
-    surrogate_hidden: int = Field(64, ge=1, le=4096)
-    surrogate_steps: int = Field(100, ge=1, le=100_000)
-    surrogate_lr: Finite = Field(1e-2, gt=0)
-    weight_steps: int = Field(3, ge=1, le=10_000)
-    weight_lr: Finite = Field(1e-2, gt=0)
-    antithetic: bool = False
-    replay: bool = Field(False, description="re-use earlier samples with importance weights")
-    replay_window: int = Field(4, ge=1, le=1000, description="iterations of samples replayed")
-    replay_weighting: Literal["own", "mixture"] = Field(
-        "own",
-        description="density of a replayed sample: its own iteration's, or the window's mixture",
-    )
-    max_redraws: int = Field(
-        2, ge=0, le=100, description="rounds of redrawing diverged samples per iteration"
-    )
-
-    @model_validator(mode="after")
-    def _sigma_floor(self) -> ZeroGradsOptions:
-        if self.sigma_min > self.sigma:
-            raise ValueError(f"sigma_min = {self.sigma_min} is above sigma = {self.sigma}")
-        return self
 
 
 class ZeroGradsOptimizer(BatchOptimizer):

@@ -12,9 +12,11 @@ from typing import Any
 import yaml
 from pydantic import ValidationError
 
+from shared.contract import describe_validation_error
 from shared.errors import InvalidInput, UnknownKey
-from shared.schemas import TaskSpec, describe_validation_error
+from shared.schemas import TaskSpec
 from shared.tasks.resolve import check_task_spec
+from shared.tasks.vocabulary import entry_context
 
 MAX_TASK_FILE_BYTES = 1_000_000
 """A task file is a few hundred bytes; anything this large is not one."""
@@ -42,10 +44,12 @@ def read_task_data(path: str | Path) -> dict[str, Any]:
 
 
 def load_task_file(path: str | Path, context: dict[str, Any] | None = None) -> TaskSpec:
-    """The TaskSpec of a YAML file, checked (``context``: see :mod:`shared.schemas`)."""
+    """The TaskSpec of a YAML file, checked: a task file is where a spec enters, so the
+    registries' names are checked with the rest (``context``: more of it, such as the seed
+    keys, see :mod:`shared.schemas`)."""
     data = read_task_data(path)
     try:
-        spec = TaskSpec.model_validate(data, context=context)
+        spec = TaskSpec.model_validate(data, context={**(context or {}), **entry_context()})
     except ValidationError as exc:
         raise InvalidInput(
             f"task file {path}: {describe_validation_error(exc, top='(top level)')}"

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from shared.schemas import AlphaDistribution, LossSpec, SimulationSpec, TaskSpec
+from shared.sim.masses import get_mass_model
 from shared.tasks.catalog import get_task
 
 
@@ -26,9 +27,12 @@ def loss_spec_for(spec: TaskSpec) -> LossSpec:
 
 
 def check_task_spec(spec: TaskSpec) -> None:
-    """Checks a TaskSpec's schema cannot make alone: the task kind and the loss terms.
+    """Checks a TaskSpec's schema cannot make alone: the task kind, the loss terms and the
+    mass model, for a spec validated by its form alone (one built in code and submitted).
 
-    Raises :class:`~shared.errors.UnknownKey` for an unknown kind or term and
+    Raises :class:`~shared.errors.UnknownKey` for an unknown kind, term or mass model and
     :class:`~shared.errors.InvalidInput` for terms on a task that fixes its own loss.
     """
     get_task(spec.kind).terms(spec.loss_terms)
+    if spec.simulation is not None:
+        get_mass_model(spec.simulation.mass_model)

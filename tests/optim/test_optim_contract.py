@@ -132,7 +132,8 @@ def test_restore_refuses_a_foreign_state() -> None:
 
 
 def test_a_stored_state_survives_an_upgrade_that_adds_spec_fields_with_defaults() -> None:
-    from shared.schemas import OptimizerSpec, SimulationSpec, TaskSpec
+    from shared.optimizer_spec import OptimizerSpec
+    from shared.schemas import SimulationSpec, TaskSpec
 
     spec = TaskSpec.model_validate(
         {**task_spec("zerograds", iterations=3, sigma=0.2).model_dump(), "simulation": {"grid": 24}}

@@ -132,12 +132,16 @@ def test_task_specs_take_the_catalogs_kinds_and_no_other() -> None:
     from pydantic import ValidationError
 
     from shared.schemas import TaskSpec
+    from shared.tasks.vocabulary import entry_context
+
+    def entered(**fields: object) -> TaskSpec:
+        return TaskSpec.model_validate(fields, context=entry_context())
 
     for kind in TASKS:
         terms = [{"term": "final_z"}] if kind == "custom" else []
-        assert TaskSpec(kind=kind, bases=["a"], loss_terms=terms).kind == kind
+        assert entered(kind=kind, bases=["a"], loss_terms=terms).kind == kind
     with pytest.raises(ValidationError, match=r"unknown task kind 'glide'.*descent"):
-        TaskSpec(kind="glide", bases=["a"])
+        entered(kind="glide", bases=["a"])
 
 
 def test_empty_or_misshapen_trajectory_is_refused() -> None:
