@@ -57,10 +57,13 @@ bench-gpu: install
 	$(BIN)/samara bench lbm --arch cuda --kernels taichi --json
 	$(BIN)/samara bench lbm --arch cuda --kernels taichi --batch 64 --steps 200 --json
 
+# ruff, the formatter, mypy, and the import contracts of pyproject.toml (the layers of
+# docs/architecture.md §2; imports inside functions count).
 lint: install
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
 	$(BIN)/mypy shared services worker api cli
+	$(BIN)/lint-imports --no-cache
 
 reliability: install
 	$(BIN)/python -m pytest -m "reliability or reliability_smoke" -s tests/reliability
