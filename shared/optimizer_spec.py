@@ -117,8 +117,8 @@ that lacks it, and is dropped when such a spec is read again."""
 class OptimizerSpec(Contract):
     """The optimiser: its kind, the fields every optimiser reads, and the kind's own options.
 
-    ``options`` are checked by the model of the kind's class (``ZeroGradsOptions``,
-    ``CMAESOptions``, …). For specs written before options had their own model, an option
+    ``options`` are checked by the kind's model in :data:`OPTIONS_MODELS`
+    (``ZeroGradsOptions``, ``CMAESOptions``, …). For specs written before options had their own model, an option
     given beside the common fields is moved under ``options``; one that the kind does not
     have is refused, naming the kind's options (defaults of the paper's public code,
     docs/architecture.md §6).

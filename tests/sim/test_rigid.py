@@ -6,13 +6,8 @@ import numpy as np
 import pytest
 
 from shared.schemas import SimulationSpec
-from shared.sim.rigid import (
-    NUT_RADIUS_CELLS,
-    BodyState,
-    advance,
-    euler_matrix,
-    mass_model,
-)
+from shared.sim.masses import mass_model
+from shared.sim.rigid import NUT_RADIUS_CELLS, BodyState, advance, euler_matrix
 from shared.sim.testing import flat_disk
 
 
