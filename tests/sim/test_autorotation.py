@@ -101,26 +101,6 @@ def test_paper_masses_fall_as_far_as_the_public_code(
     assert -flight.position[-1, 2] == pytest.approx(0.35, rel=0.10)
 
 
-@pytest.mark.slow
-def test_paper_masses_spin_as_fast_as_the_public_code(
-    natural_seed: Callable[[str], SeedShape],
-) -> None:
-    """The peer check of the rotation: with the ``paper`` masses seed30, the start of the
-    paper's spin task, released level from rest spins up over 0.8 s (8000 steps) as the
-    public code's own solver flies the same shot shape on a CPU (docs/fidelity.md §6):
-    mean |ω_z| 13.2 rad/s over 0.5-0.8 s, one sense throughout, and a drop of 1.37 m; each
-    to 10 %. The drop alone (the check above) says nothing of the torques."""
-    from shared.sim import simulate
-
-    seed30 = natural_seed("seed30")
-    spec = SimulationSpec(steps=8000, record_every=100, mass_model="paper")
-    flight = simulate(seed30.mesh, seed30.nut, InitialCondition(), spec)
-    spin = flight.angular_velocity[flight.t >= 0.5 - 1e-9, 2]
-    assert np.all(np.sign(spin) == np.sign(spin[0]))
-    assert np.abs(spin).mean() == pytest.approx(13.2, rel=0.10)
-    assert -flight.position[-1, 2] == pytest.approx(1.37, rel=0.10)
-
-
 AUTOROTATION_SPIN = 10.0
 """rad/s: the least mean |ω_z| over the last 30 % of a 1-s flight that counts as
 autorotation (issue criterion; measured maples turn at ~100 rad/s)."""

@@ -1,0 +1,156 @@
+"""samara against the paper's public code on the same shot meshes (docs/studies/peer.md).
+
+The public code's flights are recorded in ``docs/data/peer/<key>.json`` by
+``tools/peer/run.py``; these tests fly samara on the same meshes, with the same masses
+(``mass_model="paper"``) and lattice (41³, dx 5 mm, dt 0.1 ms, 3 cells a unit), and compare
+the two through the same summary (``services.peer.summarise_flight``).
+
+Tolerances. The two solvers are two discretisations of one model: both are moment-based
+D3Q27 lattices with the same collision, but samara's default wall rule is half-way
+moving-wall bounce-back and the public code's rebuilds a cut link's population from the
+cell's own stress (samara's ``wall: regularised``). samara's two rules are equally valid
+discretisations of the no-slip wall, and on seed30's spin-up they differ by 7 % in tail
+spin and 2 % in drop (docs/fidelity.md §6); a comparison cannot ask two solvers to agree
+more closely than one solver's two wall rules agree with each other, so spin and drop are
+held to 10 %, the heights at fixed times to 10 % of the drop so far.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import pytest
+
+from services.peer import (
+    coning_angles,
+    load_records,
+    record_summary,
+    render_page,
+    sample_at,
+    summarise_flight,
+)
+from shared.schemas import InitialCondition, SimulationSpec
+
+if TYPE_CHECKING:
+    from shared.shapes.seed import SeedShape
+    from shared.sim.trajectory import Trajectory
+
+ROOT = Path(__file__).resolve().parents[2]
+PEER = ROOT / "docs" / "data" / "peer"
+PAGE = ROOT / "docs" / "studies" / "peer.md"
+SOLVER_SPREAD = 0.10
+"""Relative tolerance between the solvers (module docstring)."""
+
+
+def _record(key: str) -> dict[str, Any]:
+    return json.loads((PEER / f"{key}.json").read_text())
+
+
+def _same_mesh(seed: SeedShape, record: dict[str, Any]) -> None:
+    """samara's shot mesh is the one the public code flew (counts and bounding box)."""
+    v = np.asarray(seed.mesh.vertices)
+    assert len(v) == record["mesh"]["vertices"]
+    assert len(seed.mesh.faces) == record["mesh"]["faces"]
+    np.testing.assert_allclose(v.min(axis=0), record["mesh"]["bbox_min"], atol=1e-4)
+    np.testing.assert_allclose(v.max(axis=0), record["mesh"]["bbox_max"], atol=1e-4)
+
+
+def _samara_summary(seed: SeedShape, flight: Trajectory):  # type: ignore[no-untyped-def]
+    coning = coning_angles(flight.rotation, np.asarray(seed.mesh.vertices), np.zeros(3))
+    return summarise_flight(
+        flight.t, flight.position, flight.velocity, flight.angular_velocity, coning
+    )
+
+
+def test_every_peer_record_is_whole_and_its_summary_is_its_samples() -> None:
+    """Each record names the public code's commit and the versions it ran on, the settings,
+    and carries samples from which its summary recomputes exactly."""
+    records = load_records(PEER)
+    assert {"seed30", "seed120"} <= set(records)
+    for key, record in records.items():
+        assert record["solver"] == "public code"
+        versions = record["versions"]
+        assert len(versions["public_code_commit"]) == 40
+        assert versions["taichi"] and versions["numpy"]
+        assert record["settings"]["grid"] == 41 and record["settings"]["nut_fraction"] == 0.3
+        recomputed = record_summary(record)
+        for name, value in record["summary"].items():
+            if name == "autorotates":
+                assert value == recomputed.autorotates, key
+            else:
+                assert getattr(recomputed, name) == pytest.approx(value, rel=1e-9), (key, name)
+        t = np.asarray(record["samples"]["t"])
+        assert t[-1] == pytest.approx(record["steps"] * record["settings"]["dt_s"])
+
+
+def test_the_peer_page_table_is_the_one_its_records_give() -> None:
+    page = PAGE.read_text()
+    assert render_page(page, PEER) == page
+
+
+@pytest.mark.slow
+def test_seed30_spins_up_as_in_the_public_code(
+    natural_seed: Callable[[str], SeedShape],
+) -> None:
+    """seed30, the start of the paper's spin task, released level from rest with the
+    public code's masses for 0.8 s: its tail spin (mean |ω_z| over the last 30 %, one
+    sense), its drop and its height at every 0.1 s match the public code's recorded flight
+    of the same mesh, within the solvers' spread (module docstring)."""
+    from shared.sim import simulate
+
+    record = _record("seed30")
+    seed = natural_seed("seed30")
+    _same_mesh(seed, record)
+    spec = SimulationSpec(steps=record["steps"], record_every=100, mass_model="paper")
+    flight = simulate(seed.mesh, seed.nut, InitialCondition(), spec)
+    ours, theirs = _samara_summary(seed, flight), record_summary(record)
+    assert theirs.spin_sign_held and ours.spin_sign_held
+    assert ours.spin_sign == theirs.spin_sign
+    assert ours.spin_rad_s == pytest.approx(theirs.spin_rad_s, rel=SOLVER_SPREAD)
+    assert ours.drop_m == pytest.approx(theirs.drop_m, rel=SOLVER_SPREAD)
+    for k in range(1, 9):
+        t = 0.1 * k
+        z_theirs = sample_at(record, "position", t)[2]
+        z_ours = flight.position[np.flatnonzero(np.abs(flight.t - t) < 1e-6)[0], 2]
+        assert z_ours == pytest.approx(z_theirs, abs=SOLVER_SPREAD * -z_theirs), t
+
+
+SINGLE_WINGS = ("seed70", "seed80", "seed90", "seed100", "seed110", "seed120", "seed130")
+
+
+@pytest.mark.long
+def test_the_single_wings_autorotate_where_the_public_code_makes_them(
+    natural_seed: Callable[[str], SeedShape],
+) -> None:
+    """The seven single-winged species for 1 s with the public code's masses: samara (with
+    the positivity limiter, which lets it fly the dives past the lattice's Mach range that
+    the public code flies without a check) meets the autorotation criterion on exactly the
+    recorded seeds the public code meets it on. A seed samara refuses as too big for the
+    lattice (the public code flies it with its tip at the border) is left out, and said."""
+    from shared.errors import InfeasibleDesign
+    from shared.sim import simulate
+
+    recorded = [k for k in SINGLE_WINGS if (PEER / f"{k}.json").exists()]
+    assert recorded, "no single wing recorded"
+    verdicts: dict[str, tuple[bool, bool]] = {}
+    for key in recorded:
+        record = _record(key)
+        seed = natural_seed(key)
+        _same_mesh(seed, record)
+        spec = SimulationSpec(
+            steps=record["steps"], record_every=100, mass_model="paper", positivity=True
+        )
+        try:
+            flight = simulate(seed.mesh, seed.nut, InitialCondition(), spec)
+        except InfeasibleDesign:
+            continue
+        verdicts[key] = (
+            _samara_summary(seed, flight).autorotates,
+            record_summary(record).autorotates,
+        )
+    assert verdicts
+    assert {k: v[0] for k, v in verdicts.items()} == {k: v[1] for k, v in verdicts.items()}

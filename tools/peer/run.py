@@ -1,0 +1,153 @@
+"""Fly shot natural seeds with the paper's public code; one JSON record per flight.
+
+Run with samara's Python (it shoots the meshes and writes the records); each flight runs the
+public code under its own interpreter (``--python``, an environment with the Taichi and NumPy
+the public code pins) through ``tools/peer/public_code.py``::
+
+    .venv/bin/python tools/peer/run.py --checkout PUBLIC --python PEER/bin/python \\
+        --flights seed30:8000,seed70:10000 --work /tmp/peer --out docs/data/peer
+
+For each ``key:steps``: the seed of ``natural5000`` is shot as samara shoots it (Exp*, then the
+unfolding), written to ``WORK/<key>.ply`` and flown from rest, level, with the public code's
+own masses (30 % of 0.5 g at the origin of the shape's coordinates, the rest on the vertices).
+A flight whose record exists in ``--out`` is skipped, and a finished public-code run in
+``WORK`` is reused when it flew the same mesh (its SHA-256) for the same steps, so an
+interrupted batch resumes where it stopped. ``--page`` rewrites the table of a page from the
+records afterwards (``services.peer.render_page``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import subprocess
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(ROOT))
+
+from services.peer import flight_record, render_page  # noqa: E402
+
+DRIVER = Path(__file__).with_name("public_code.py")
+LIBRARY = "natural5000"
+RECORD_EVERY = 100
+
+
+def parse_flights(text: str) -> list[tuple[str, int]]:
+    flights = []
+    for item in text.split(","):
+        key, _, steps = item.partition(":")
+        if not key or not steps.isdigit() or int(steps) < 1:
+            raise SystemExit(f"--flights: {item!r} is not KEY:STEPS")
+        flights.append((key, int(steps)))
+    return flights
+
+
+def shoot(key: str, seeds: Path, work: Path) -> tuple[Path, np.ndarray, np.ndarray]:
+    """The shot mesh written as ``WORK/<key>.ply``; its vertices (v, 3) and faces (f, 3)."""
+    from shared.schemas import ShapeWeights
+    from shared.shapes.library import load_library
+    from shared.shapes.mesh_io import save_mesh
+    from shared.shapes.seed import shoot_seed
+
+    library = load_library(LIBRARY, search_dirs=[seeds])
+    seed = shoot_seed(library, ShapeWeights(weights={key: 1.0}))
+    path = save_mesh(seed.mesh, work / f"{key}.ply")
+    return path, np.asarray(seed.mesh.vertices), np.asarray(seed.mesh.faces)
+
+
+def fly_public(key: str, steps: int, mesh: Path, args: argparse.Namespace) -> dict[str, np.ndarray]:
+    """The public code's run of ``mesh`` (reused from ``WORK`` if it flew the same mesh)."""
+    raw = args.work / f"{key}.npz"
+    sha = hashlib.sha256(mesh.read_bytes()).hexdigest()
+    if raw.exists():
+        with np.load(raw) as z:
+            done = dict(z)
+        if str(done["mesh_sha256"]) == sha and round(float(done["t"][-1]) / 1e-4) == steps:
+            return done
+    log = (args.work / f"{key}.log").open("w")
+    cmd = ["nice", "-n", str(args.nice), str(args.python), str(DRIVER)]
+    cmd += ["--checkout", str(args.checkout), "--mesh", str(mesh), "--steps", str(steps)]
+    cmd += ["--record-every", str(RECORD_EVERY), "--out", str(raw)]
+    subprocess.run(cmd, stdout=log, stderr=subprocess.STDOUT, check=True)
+    with np.load(raw) as z:
+        return dict(z)
+
+
+def run_one(key: str, steps: int, args: argparse.Namespace) -> str:
+    out = args.out / f"{key}.json"
+    if out.exists():
+        return f"{key}: recorded already, skipped"
+    mesh, vertices, faces = shoot(key, args.seeds, args.work)
+    run = fly_public(key, steps, mesh, args)
+    record = flight_record(
+        key=key,
+        solver="public code",
+        steps=steps,
+        record_every=RECORD_EVERY,
+        settings=json.loads(str(run["settings"])),
+        versions={
+            "public_code_commit": str(run["commit"]),
+            "taichi": str(run["taichi"]),
+            "numpy": str(run["numpy"]),
+            "python": str(run["python"]),
+        },
+        mesh={
+            "library": LIBRARY,
+            "vertices": len(vertices),
+            "faces": len(faces),
+            "sha256": str(run["mesh_sha256"]),
+            "bbox_min": vertices.min(axis=0).round(6).tolist(),
+            "bbox_max": vertices.max(axis=0).round(6).tolist(),
+        },
+        t=run["t"],
+        position=run["position"],
+        rotation=run["rotation"],
+        velocity=run["velocity"],
+        angular_velocity=run["angular_velocity"],
+        vertices=vertices,
+        nut=run["nut"],
+        wall_seconds=float(run["wall_seconds"]),
+        max_lattice_mach=float(run["max_lattice_speed"]) * np.sqrt(3.0),
+    )
+    out.write_text(json.dumps(record, indent=1) + "\n")
+    s = record["summary"]
+    return (
+        f"{key}: descent {s['descent_m_s']:.2f} m/s, spin {s['spin_rad_s']:.1f} rad/s "
+        f"({'held' if s['spin_sign_held'] else 'changes sign'}), coning {s['coning_deg']:.0f}°"
+    )
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--checkout", type=Path, required=True, help="the public code's files")
+    parser.add_argument("--python", type=Path, required=True, help="the public code's Python")
+    parser.add_argument("--flights", required=True, help="KEY:STEPS,KEY:STEPS,...")
+    parser.add_argument("--seeds", type=Path, default=ROOT.parent / "shared" / "seeds")
+    parser.add_argument("--work", type=Path, required=True, help="meshes and raw runs")
+    parser.add_argument("--out", type=Path, default=ROOT / "docs" / "data" / "peer")
+    parser.add_argument("--jobs", type=int, default=2, help="flights at once")
+    parser.add_argument("--nice", type=int, default=5)
+    parser.add_argument("--page", type=Path, help="a page whose peer table to rewrite")
+    args = parser.parse_args(argv)
+    for name in ("LBM.py", "rigid.py"):
+        if not (args.checkout / name).is_file():
+            parser.error(f"{args.checkout} has no {name}: not a checkout of the public code")
+    flights = parse_flights(args.flights)
+    args.work.mkdir(parents=True, exist_ok=True)
+    args.out.mkdir(parents=True, exist_ok=True)
+    with ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
+        for line in pool.map(lambda f: run_one(*f, args), flights):
+            print(line, flush=True)
+    if args.page:
+        args.page.write_text(render_page(args.page.read_text(), args.out))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
