@@ -66,6 +66,32 @@ def _samara_summary(seed: SeedShape, flight: Trajectory):  # type: ignore[no-unt
     )
 
 
+def test_the_summary_reads_the_last_30_percent_by_time_and_the_coning_by_the_tip() -> None:
+    """A flight that turns at +2 rad/s, then at −12 rad/s from 0.7 s on: the tail is the
+    spin of one sense, whether or not the record starts at t = 0; a shape tilted tip-up by
+    30° about x cones at +30°."""
+    t = np.linspace(0.0, 1.0, 101)
+    omega = np.zeros((101, 3))
+    omega[:, 2] = np.where(t >= 0.7 - 1e-9, -12.0, 2.0)
+    velocity = np.tile([0.0, 0.0, -1.5], (101, 1))
+    position = np.cumsum(velocity * 0.01, axis=0) - velocity[0] * 0.01
+    vertices = np.array([[0.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.2, 0.3, 0.0]])
+    a = np.radians(30.0)
+    tilt = np.array([[1, 0, 0], [0, np.cos(a), -np.sin(a)], [0, np.sin(a), np.cos(a)]])
+    coning = coning_angles(np.tile(tilt, (101, 1, 1)), vertices, np.zeros(3))
+    np.testing.assert_allclose(coning, 30.0)
+    for start in (0, 1):  # with and without the release sample
+        s = summarise_flight(
+            t[start:], position[start:], velocity[start:], omega[start:], coning[start:]
+        )
+        assert s.spin_rad_s == pytest.approx(12.0) and s.spin_sign == -1 and s.spin_sign_held
+        assert s.descent_m_s == pytest.approx(1.5) and s.drop_m == pytest.approx(1.5)
+        assert s.autorotates  # 12 rad/s of one sense, 1.5 m/s down
+    omega[-1, 2] = 3.0
+    s = summarise_flight(t, position, velocity, omega, coning)
+    assert not s.spin_sign_held and s.spin_sign == 0 and not s.autorotates
+
+
 def test_every_peer_record_is_whole_and_its_summary_is_its_samples() -> None:
     """Each record names the public code's commit and the versions it ran on, the settings,
     and carries samples from which its summary recomputes exactly."""
