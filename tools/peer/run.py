@@ -14,6 +14,11 @@ A flight whose record exists in ``--out`` is skipped, and a finished public-code
 ``WORK`` is reused when it flew the same mesh (its SHA-256) for the same steps, so an
 interrupted batch resumes where it stopped. ``--page`` rewrites the table of a page from the
 records afterwards (``services.peer.render_page``).
+
+``--solver samara`` flies the same meshes with samara instead (``mass_model="paper"``, the
+default lattice and wall, ``--positivity`` for the limiter) and writes the same records to
+``OUT/samara/`` (``OUT/samara-positivity/``); a flight samara refuses (diverged, too big for
+the lattice) is a record with ``refused`` and no samples.
 """
 
 from __future__ import annotations
@@ -79,7 +84,71 @@ def fly_public(key: str, steps: int, mesh: Path, args: argparse.Namespace) -> di
         return dict(z)
 
 
+def samara_folder(args: argparse.Namespace) -> Path:
+    return args.out / ("samara-positivity" if args.positivity else "samara")
+
+
+def run_samara(key: str, steps: int, args: argparse.Namespace) -> str:
+    """samara's flight of the same mesh with the same masses, as a record."""
+    from shared.errors import InfeasibleDesign, SimulationDiverged
+    from shared.schemas import InitialCondition, SimulationSpec
+    from shared.shapes.mesh_io import load_mesh
+    from shared.sim import simulate
+
+    out = samara_folder(args) / f"{key}.json"
+    if out.exists():
+        return f"{key}: recorded already, skipped"
+    mesh_path, vertices, faces = shoot(key, args.seeds, args.work)
+    spec = SimulationSpec(
+        steps=steps, record_every=RECORD_EVERY, mass_model="paper", positivity=args.positivity
+    )
+    head = {
+        "key": key,
+        "solver": "samara" + (" (positivity limiter)" if args.positivity else ""),
+        "steps": steps,
+        "record_every": RECORD_EVERY,
+        "settings": spec.model_dump(mode="json"),
+        "versions": {"samara_commit": _samara_commit()},
+        "mesh": {
+            "library": LIBRARY,
+            "vertices": len(vertices),
+            "faces": len(faces),
+            "sha256": hashlib.sha256(mesh_path.read_bytes()).hexdigest(),
+        },
+    }
+    try:
+        mesh = load_mesh(mesh_path)
+        flight = simulate(mesh, np.zeros(3), InitialCondition(), spec)
+    except (SimulationDiverged, InfeasibleDesign) as exc:
+        out.write_text(json.dumps({**head, "refused": str(exc)}, indent=1) + "\n")
+        return f"{key}: refused: {exc}"
+    record = flight_record(
+        **head,
+        t=flight.t,
+        position=flight.position,
+        rotation=flight.rotation,
+        velocity=flight.velocity,
+        angular_velocity=flight.angular_velocity,
+        vertices=vertices,
+        nut=np.zeros(3),
+        wall_seconds=float(flight.diagnostics.get("wall_seconds", 0.0)),
+        max_lattice_mach=float(flight.diagnostics.get("max_mach", 0.0)),
+    )
+    out.write_text(json.dumps(record, indent=1) + "\n")
+    s = record["summary"]
+    return f"{key}: descent {s['descent_m_s']:.2f} m/s, spin {s['spin_rad_s']:.1f} rad/s"
+
+
+def _samara_commit() -> str:
+    out = subprocess.run(
+        ["git", "-C", str(ROOT), "rev-parse", "HEAD"], capture_output=True, text=True
+    )
+    return out.stdout.strip() if out.returncode == 0 else "unknown"
+
+
 def run_one(key: str, steps: int, args: argparse.Namespace) -> str:
+    if args.solver == "samara":
+        return run_samara(key, steps, args)
     out = args.out / f"{key}.json"
     if out.exists():
         return f"{key}: recorded already, skipped"
@@ -125,8 +194,8 @@ def run_one(key: str, steps: int, args: argparse.Namespace) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--checkout", type=Path, required=True, help="the public code's files")
-    parser.add_argument("--python", type=Path, required=True, help="the public code's Python")
+    parser.add_argument("--checkout", type=Path, help="the public code's files")
+    parser.add_argument("--python", type=Path, help="the public code's Python")
     parser.add_argument("--flights", required=True, help="KEY:STEPS,KEY:STEPS,...")
     parser.add_argument("--seeds", type=Path, default=ROOT.parent / "shared" / "seeds")
     parser.add_argument("--work", type=Path, required=True, help="meshes and raw runs")
@@ -134,13 +203,20 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--jobs", type=int, default=2, help="flights at once")
     parser.add_argument("--nice", type=int, default=5)
     parser.add_argument("--page", type=Path, help="a page whose peer table to rewrite")
+    parser.add_argument("--solver", choices=("public", "samara"), default="public")
+    parser.add_argument("--positivity", action="store_true", help="samara: the limiter")
     args = parser.parse_args(argv)
-    for name in ("LBM.py", "rigid.py"):
-        if not (args.checkout / name).is_file():
-            parser.error(f"{args.checkout} has no {name}: not a checkout of the public code")
+    if args.solver == "public":
+        if args.checkout is None or args.python is None:
+            parser.error("the public code needs --checkout and --python")
+        for name in ("LBM.py", "rigid.py"):
+            if not (args.checkout / name).is_file():
+                parser.error(f"{args.checkout} has no {name}: not a checkout of the public code")
     flights = parse_flights(args.flights)
     args.work.mkdir(parents=True, exist_ok=True)
     args.out.mkdir(parents=True, exist_ok=True)
+    if args.solver == "samara":
+        samara_folder(args).mkdir(exist_ok=True)
     with ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
         for line in pool.map(lambda f: run_one(*f, args), flights):
             print(line, flush=True)
