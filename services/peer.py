@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import json
 import re
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -121,24 +122,17 @@ def flight_record(
     settings: dict[str, Any],
     versions: dict[str, str],
     mesh: dict[str, Any],
-    t: np.ndarray,
-    position: np.ndarray,
-    rotation: np.ndarray,
-    velocity: np.ndarray,
-    angular_velocity: np.ndarray,
+    flight: Mapping[str, np.ndarray],
     vertices: np.ndarray,
     nut: np.ndarray,
     wall_seconds: float,
     max_lattice_mach: float,
 ) -> dict[str, Any]:
-    """One flight as the JSON record of the module docstring (arrays as above)."""
-    samples = {
-        "t": _rounded(t),
-        "position": _rounded(position),
-        "velocity": _rounded(velocity),
-        "angular_velocity": _rounded(angular_velocity),
-        "coning_deg": _rounded(coning_angles(rotation, vertices, nut)),
-    }
+    """One flight as the JSON record of the module docstring: ``flight`` holds samara's
+    trajectory arrays (``t`` (n,), ``position``, ``velocity``, ``angular_velocity`` (n, 3),
+    ``rotation`` (n, 3, 3)); ``vertices`` (v, 3) and ``nut`` (3,) the shape's, template units."""
+    samples = {k: _rounded(flight[k]) for k in SAMPLE_NAMES[:-1]}
+    samples["coning_deg"] = _rounded(coning_angles(flight["rotation"], vertices, nut))
     # the summary of the samples as recorded, so that a reader recomputes it exactly
     summary = summarise_flight(*(np.asarray(samples[k]) for k in SAMPLE_NAMES))
     return {

@@ -66,6 +66,18 @@ def shoot(key: str, seeds: Path, work: Path) -> tuple[Path, np.ndarray, np.ndarr
     return path, np.asarray(seed.mesh.vertices), np.asarray(seed.mesh.faces)
 
 
+def mesh_facts(path: Path, vertices: np.ndarray, faces: np.ndarray) -> dict[str, object]:
+    """What a record says of the mesh flown: enough to tell that another shot is the same."""
+    return {
+        "library": LIBRARY,
+        "vertices": len(vertices),
+        "faces": len(faces),
+        "sha256": hashlib.sha256(path.read_bytes()).hexdigest(),
+        "bbox_min": vertices.min(axis=0).round(6).tolist(),
+        "bbox_max": vertices.max(axis=0).round(6).tolist(),
+    }
+
+
 def fly_public(key: str, steps: int, mesh: Path, args: argparse.Namespace) -> dict[str, np.ndarray]:
     """The public code's run of ``mesh`` (reused from ``WORK`` if it flew the same mesh)."""
     raw = args.work / f"{key}.npz"
@@ -109,12 +121,7 @@ def run_samara(key: str, steps: int, args: argparse.Namespace) -> str:
         "record_every": RECORD_EVERY,
         "settings": spec.model_dump(mode="json"),
         "versions": {"samara_commit": _samara_commit()},
-        "mesh": {
-            "library": LIBRARY,
-            "vertices": len(vertices),
-            "faces": len(faces),
-            "sha256": hashlib.sha256(mesh_path.read_bytes()).hexdigest(),
-        },
+        "mesh": mesh_facts(mesh_path, vertices, faces),
     }
     try:
         mesh = load_mesh(mesh_path)
@@ -122,13 +129,10 @@ def run_samara(key: str, steps: int, args: argparse.Namespace) -> str:
     except (SimulationDiverged, InfeasibleDesign) as exc:
         out.write_text(json.dumps({**head, "refused": str(exc)}, indent=1) + "\n")
         return f"{key}: refused: {exc}"
+    arrays = ("t", "position", "rotation", "velocity", "angular_velocity")
     record = flight_record(
         **head,
-        t=flight.t,
-        position=flight.position,
-        rotation=flight.rotation,
-        velocity=flight.velocity,
-        angular_velocity=flight.angular_velocity,
+        flight={k: getattr(flight, k) for k in arrays},
         vertices=vertices,
         nut=np.zeros(3),
         wall_seconds=float(flight.diagnostics.get("wall_seconds", 0.0)),
@@ -166,19 +170,8 @@ def run_one(key: str, steps: int, args: argparse.Namespace) -> str:
             "numpy": str(run["numpy"]),
             "python": str(run["python"]),
         },
-        mesh={
-            "library": LIBRARY,
-            "vertices": len(vertices),
-            "faces": len(faces),
-            "sha256": str(run["mesh_sha256"]),
-            "bbox_min": vertices.min(axis=0).round(6).tolist(),
-            "bbox_max": vertices.max(axis=0).round(6).tolist(),
-        },
-        t=run["t"],
-        position=run["position"],
-        rotation=run["rotation"],
-        velocity=run["velocity"],
-        angular_velocity=run["angular_velocity"],
+        mesh=mesh_facts(mesh, vertices, faces),
+        flight=run,
         vertices=vertices,
         nut=run["nut"],
         wall_seconds=float(run["wall_seconds"]),
