@@ -18,6 +18,7 @@ _TOPICS = (
     "simulate",
     "bench_shoot",
     "bench_quality",
+    "bench_log_fit",
     "demo",
     "optimize",
     "study",

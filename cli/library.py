@@ -1,10 +1,11 @@
-"""``samara library list | import | build``."""
+"""``samara library list | import | build | add``."""
 
 from __future__ import annotations
 
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import typer
 
 from cli.apps import library_app
@@ -138,3 +139,56 @@ def build_library(
             for n, f in fits.items()
         )
         emit({"out": str(folder), "fits": fits}, as_json, human=f"wrote {folder}\n{human}")
+
+
+ADD_MAX_DISTANCE = 0.02
+"""``library add`` refuses a fit farther than this from its scan (mean surface distance over
+the scan's diagonal) unless ``--force``: Log*'s protocol fits every target within it."""
+
+
+@library_app.command("add")
+def add_to_library(
+    scan: Path = typer.Argument(..., help="the scan's mesh (.ply .obj .stl .glb .off)"),
+    library: Path = typer.Option(..., "--library", help="your own copy of a library (a folder)"),
+    key: str = typer.Option(..., "--key", help="the new seed's key"),
+    species: str | None = typer.Option(None, "--species", help="its species (default: the key)"),
+    max_distance: float = typer.Option(
+        ADD_MAX_DISTANCE, "--max-distance", help="refuse a fit farther than this (relative)"
+    ),
+    force: bool = typer.Option(False, "--force", help="add the seed even past --max-distance"),
+    png: Path | None = typer.Option(None, "--png", help="figure of the fit over the scan"),
+    backend: str = typer.Option("auto", "--backend", help="auto, native, keops, torch"),
+    as_json: bool = typer.Option(False, "--json", help="print one JSON object"),
+) -> None:
+    """Fit a scan by Log* and add it to a library as seed KEY (momentum, species, distance).
+
+    The library must be a folder of your own (never the shipped or shared one); the fit
+    starts from that library's nearest blend. A fit farther than --max-distance from the
+    scan is refused (nothing written) unless --force.
+    """
+    with command_errors():
+        from cli.shape import fit_payload, run_fit
+        from shared.shapes.library import add_seed, check_addable, load_library
+        from shared.shapes.mesh_io import load_mesh
+
+        if not np.isfinite(max_distance) or max_distance <= 0:
+            raise InvalidInput(f"--max-distance must be a positive number, got {max_distance}")
+        lib = load_library(library)
+        # the refusals that need no fit come before it: a protected folder, a bad or taken key
+        check_addable(lib, key, species or key)
+        goal = load_mesh(scan)
+        result, report = run_fit(lib.template, goal, dict(lib.momenta), 1e4, backend, str(scan))
+        if png is not None:
+            from shared.shapes.fit_figure import render_fit_png
+
+            render_fit_png(result.shape, goal, png)
+        payload = {"library": str(library), "key": key, **fit_payload(result, report)}
+        if result.relative_distance > max_distance and not force:
+            emit({**payload, "added": False}, as_json)
+            raise InvalidInput(
+                f"the fit lies {100 * result.relative_distance:.2f} % of the scan's diagonal "
+                f"from it, beyond --max-distance {100 * max_distance:.2f} %: not added "
+                "(--force adds it anyway)"
+            )
+        add_seed(lib, key, result.momentum, species or key, result.relative_distance, str(scan))
+        emit({**payload, "added": True, "species": species or key}, as_json)

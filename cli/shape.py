@@ -10,7 +10,7 @@ import numpy as np
 import typer
 
 from cli.apps import shape_app
-from cli.output import command_errors, emit, objective_progress, progress, settings
+from cli.output import command_errors, emit, note, objective_progress, progress, settings
 from shared.errors import InvalidInput
 from shared.schemas import WeightMode
 
@@ -136,19 +136,25 @@ LIBRARY_NONE = "none"
 
 
 def fit_library(
-    reference: str, template_path: Path, n_vertices: int, withhold: str | None
+    reference: str,
+    template_path: Path,
+    n_vertices: int,
+    withhold: str | None,
+    withhold_species: str | None = None,
 ) -> dict[str, np.ndarray] | None:
-    """The momenta ``shape fit`` starts its blend from (None: from zero), less ``withhold``."""
+    """The momenta ``shape fit`` starts its blend from (None: from zero), less ``withhold``
+    and every seed of ``withhold_species`` (by the library's species.csv)."""
     from shared.shapes.library import MOMENTA_FILE, load_library
+    from shared.shapes.log_protocol import species_members
 
     if reference == LIBRARY_NONE:
-        if withhold:
+        if withhold or withhold_species:
             raise InvalidInput("--withhold needs a library to withhold seeds from")
         return None
     if reference == LIBRARY_AUTO:
         folder = template_path.resolve().parent
         if not (folder / MOMENTA_FILE).is_file():
-            if withhold:
+            if withhold or withhold_species:
                 raise InvalidInput(f"--withhold: {folder} holds no library")
             return None
         lib = load_library(folder)
@@ -163,15 +169,69 @@ def fit_library(
     for key in filter(None, (k.strip() for k in (withhold or "").split(","))):
         lib.momentum(key)  # UnknownKey for a seed the library lacks
         momenta.pop(key, None)
+    if withhold_species is not None:
+        for key in species_members(lib, withhold_species.strip()):
+            momenta.pop(key, None)
     if not momenta:
         raise InvalidInput("--withhold leaves no seed in the library")
     return momenta
 
 
+def run_fit(
+    base: Any,
+    goal: Any,
+    momenta: dict[str, np.ndarray] | None,
+    data_weight: float,
+    backend: str,
+    target_name: str,
+) -> tuple[Any, Any]:
+    """Check the target, then Log* with a progress bar: (FitResult, TargetReport).
+
+    Warnings about the target (holes, components, scale) go to stderr before the fit.
+    """
+    from dataclasses import replace
+
+    from shared.shapes.fit_target import check_fit_target
+    from shared.shapes.fitting import UNSEEN, fit_momentum
+
+    if not np.isfinite(data_weight) or data_weight <= 0:
+        raise InvalidInput(f"--data-weight must be a positive number, got {data_weight}")
+    report = check_fit_target(goal, base, target_name)
+    for warning in report.warnings:
+        note(f"warning: {warning}")
+    with progress("Log*") as update:
+        result = fit_momentum(
+            base,
+            goal,
+            replace(UNSEEN, data_weight=data_weight, backend=backend),
+            library=momenta,
+            progress=objective_progress(update),
+        )
+    return result, report
+
+
+def fit_payload(result: Any, report: Any) -> dict[str, Any]:
+    """The JSON of a fit: distances, time, the blend it started from, each stage."""
+    from dataclasses import asdict
+
+    return {
+        "seconds": result.seconds,
+        "iterations": result.iterations,
+        "data_term": result.data_term,
+        "mean_distance": result.mean_distance,
+        "relative_distance": result.relative_distance,
+        "kinetic_energy": result.kinetic_energy,
+        "vertices": result.shape.n_vertices,
+        "blend": result.blend,
+        "stages": [asdict(s) for s in result.stages],
+        "target_warnings": report.warnings,
+    }
+
+
 @shape_app.command("fit")
 def fit(
     template: Path = typer.Option(..., "--template", help="template mesh"),
-    target: Path = typer.Option(..., "--target", help="target mesh"),
+    target: Path = typer.Option(..., "--target", help="target mesh (.ply .obj .stl .glb .off)"),
     out: Path | None = typer.Option(None, "--out", help="momentum to write (.npy, (N, 3) float32)"),
     shape_out: Path | None = typer.Option(None, "--shape", help="also write the fitted shape"),
     library: str = typer.Option(
@@ -183,6 +243,12 @@ def fit(
     withhold: str | None = typer.Option(
         None, "--withhold", help="seed keys left out of the library: seed71,seed72"
     ),
+    withhold_species: str | None = typer.Option(
+        None, "--withhold-species", help="leave out every seed of this species (species.csv)"
+    ),
+    png: Path | None = typer.Option(
+        None, "--png", help="figure: the fitted shape over the target, coloured by distance"
+    ),
     data_weight: float = typer.Option(1e4, "--data-weight", help="λ of the varifold term"),
     backend: str = typer.Option("auto", "--backend", help="auto, native, keops, torch"),
     as_json: bool = typer.Option(False, "--json", help="print one JSON object"),
@@ -190,45 +256,29 @@ def fit(
     """Log*: fit the momentum whose Exp* of the template matches the target.
 
     The fit starts from the blend of library seeds nearest the target (by default the
-    library in the template's folder, if there is one), then fits every vertex's momentum,
-    coarse to fine. ``relative_distance`` is the mean distance between the fitted shape and
-    the target (both ways) over the target's bounding-box diagonal.
+    library in the template's folder, if there is one), then fits the momentum coarse to
+    fine, in the data term's width and in the control points that carry it, each stage
+    running while the distance still falls. ``relative_distance`` is the mean distance
+    between the fitted shape and the target (both ways) over the target's bounding-box
+    diagonal; ``stages`` gives each stage's distance, iterations and time.
     """
     with command_errors():
-        from dataclasses import replace
-
-        from shared.shapes.fitting import FROM_LIBRARY, FitSettings, fit_momentum
         from shared.shapes.mesh_io import load_mesh, save_mesh
 
-        if not np.isfinite(data_weight) or data_weight <= 0:
-            raise InvalidInput(f"--data-weight must be a positive number, got {data_weight}")
         base, goal = load_mesh(template), load_mesh(target)
-        momenta = fit_library(library, template, base.n_vertices, withhold)
-        with progress("Log*") as update:
-            result = fit_momentum(
-                base,
-                goal,
-                replace(
-                    FitSettings() if momenta is None else FROM_LIBRARY,
-                    data_weight=data_weight,
-                    backend=backend,
-                ),
-                library=momenta,
-                progress=objective_progress(update),
-            )
+        momenta = fit_library(library, template, base.n_vertices, withhold, withhold_species)
+        result, report = run_fit(base, goal, momenta, data_weight, backend, str(target))
         if out is not None:
             np.save(out, result.momentum)
         if shape_out is not None:
             save_mesh(result.shape, shape_out)
+        if png is not None:
+            from shared.shapes.fit_figure import render_fit_png
+
+            render_fit_png(result.shape, goal, png)
         payload = {
             "out": None if out is None else str(out),
-            "seconds": result.seconds,
-            "iterations": result.iterations,
-            "data_term": result.data_term,
-            "mean_distance": result.mean_distance,
-            "relative_distance": result.relative_distance,
-            "kinetic_energy": result.kinetic_energy,
-            "vertices": base.n_vertices,
-            "blend": result.blend,
+            "png": None if png is None else str(png),
+            **fit_payload(result, report),
         }
         emit(payload, as_json)

@@ -42,7 +42,16 @@ from shared.shapes.kernels import (
 )
 from shared.shapes.mesh import TriangleMesh
 from shared.shapes.shooting import DEFAULT_STEPS, exp_map, exp_map_torch, exp_map_torch_carrying
-from shared.shapes.varifold import VarifoldKernel, face_measure, inner, varifold_distance
+from shared.shapes.varifold import (
+    FaceClusters,
+    VarifoldKernel,
+    compress_measure,
+    face_clusters,
+    face_measure,
+    farthest_point_sample,
+    inner,
+    varifold_distance,
+)
 
 SMALL_PROBLEM_PAIRS = 4_000_000
 """Face pairs below which a fit runs torch on one thread: its ops are then too small to
@@ -84,12 +93,30 @@ class FitSettings:
     diagonal)."""
     blend_steps: int = 5
     """Ralston steps of the shots that rank and blend the library's seeds."""
-    control_points: int | None = None
-    """Template vertices that carry momentum (a farthest-point sample; None: all of them).
-    The others ride the geodesic without any, so a step costs O(N·M) instead of O(N²); the
-    answer is still an (N, 3) momentum, zero off the control points, which Exp* shoots to
-    the same shape. The kernel is wide (σ spans the template), so a few hundred points
-    carry the deformations of the natural seeds."""
+    control_points: int | tuple[int | None, ...] | None = None
+    """Template vertices that carry momentum (a farthest-point sample; None: all of them),
+    one count for every stage or one per stage. The others ride the geodesic without any,
+    so a step costs O(N·M) instead of O(N²); the answer is still an (N, 3) momentum, zero
+    off the control points, which Exp* shoots to the same shape. The kernel is wide (σ
+    spans the template), so a few hundred points carry the deformations of the natural
+    seeds. Farthest-point samples are nested, so a stage with more points starts exactly
+    where the last one ended (its new points with zero momentum)."""
+    tolerance: float = 0.0
+    """A stage ends once its data term fell by less than this fraction over its last
+    ``window`` iterations (0: every stage runs its full ``iterations``, scipy's own
+    convergence tests included). With a tolerance, scipy's tests are off and a stage that
+    L-BFGS-B ends early (a failed line search) restarts from where it got to while the
+    data term still falls."""
+    window: int = 5
+    """Iterations over which ``tolerance`` is judged."""
+    cluster_factor: float = 0.0
+    """Faces of the data term merge into ``cluster_factor`` / w² clusters at width w
+    (fraction of the diagonal), where that is under half of them (0: every face counts
+    at every width). A wide kernel cannot tell a cluster from its faces, and the data
+    term's cost falls with the square of the count."""
+    goal: float = 0.0
+    """The fit ends after the first stage whose shape lies within this relative distance
+    of the target (mean surface distance over the diagonal, both ways; 0: run every stage)."""
 
 
 FROM_LIBRARY = FitSettings(
@@ -99,12 +126,24 @@ FROM_LIBRARY = FitSettings(
     control_points=400,
 )
 """Stages after a library start: its blend already has the target's overall shape, so the
-coarsest widths are left out. 400 control points carry the momentum; every stage shoots
-with the full 20 steps (a momentum fitted on 5-step shots can land far from its 20-step
-shape, and the control points make the full steps affordable). Withheld from the natural
-library and fitted to their shots written by ``samara shape shoot``: seed71 0.80 %,
-seed33 0.78 %, seed12 0.21 %, seed92 0.18 % of the diagonal, 42–44 s each on 2 cores;
-seed120, whose species has no other seed in the library, ends at 13.5 %."""
+coarsest widths are left out. Withheld from the natural library, seed71 fits to 0.80 % in
+43 s, but a shape far from every blend does not: seed120, whose species has no other seed
+in the library, ends at 13.5 %. :data:`UNSEEN` is the fit for any shape."""
+
+UNSEEN = FitSettings(
+    widths=(0.5, 0.25, 0.12, 0.06, 0.03, 0.015),
+    iterations=(40, 40, 60, 60, 80, 80),
+    control_points=(16, 32, 64, 128, 256, 512),
+    blend_candidates=10,
+    tolerance=0.01,
+    window=5,
+    goal=0.0,
+    cluster_factor=60.0,
+)
+"""Coarse to fine in both the data term's width and the momentum's resolution, from the
+library's nearest blend (or zero): a wide kernel on a few control points sees the target's
+overall shape, where a fine one on hundreds of points would stall in the first local
+minimum; each stage runs while its data term still falls."""
 
 
 @dataclass(frozen=True)
@@ -125,6 +164,23 @@ class FitResult:
     """``mean_distance`` over the target's bounding-box diagonal."""
     blend: dict[str, float] = field(default_factory=dict)
     """The library blend the fit started from (key -> weight); empty without a library."""
+    stages: list[StageReport] = field(default_factory=list)
+    """Each stage's outcome (with a tolerance or a goal: the legacy fixed schedule skips
+    the extra shots)."""
+
+
+@dataclass(frozen=True)
+class StageReport:
+    """One stage of a fit: where it ended (shot with the full steps) and what it cost."""
+
+    name: str
+    width: float
+    """σ_x of the data term, fraction of the target's diagonal."""
+    control_points: int
+    iterations: int
+    seconds: float
+    relative_distance: float
+    """Mean surface distance (both ways) of the stage's shape over the target's diagonal."""
 
 
 def mean_surface_distance(a: TriangleMesh, b: TriangleMesh) -> float:
@@ -164,10 +220,7 @@ def fit_momentum(
         raise InvalidInput("fit settings: widths and iterations need one entry per stage")
     if settings.coarse_steps is not None and settings.coarse_steps < 1:
         raise InvalidInput(f"fit settings: coarse_steps must be >= 1, got {settings.coarse_steps}")
-    if settings.control_points is not None and settings.control_points < 1:
-        raise InvalidInput(
-            f"fit settings: control_points must be >= 1, got {settings.control_points}"
-        )
+    stage_control_points(settings, template.n_vertices)
     if library is not None and not library:
         raise InvalidInput("the library to start Log* from holds no seeds")
     backend = resolve_backend(settings.backend)
@@ -184,7 +237,12 @@ def fit_momentum(
 
 
 class _Stage:
-    """One L-BFGS-B run: scipy's float64 vector in, torch's loss and gradient out."""
+    """One L-BFGS-B run: scipy's float64 vector in, torch's loss and gradient out.
+
+    ``objective()`` returns (loss, data term); with ``tolerance`` > 0 the run stops (by
+    StopIteration from the callback, which scipy honours) once the data term fell by less
+    than that fraction over the last ``window`` iterations.
+    """
 
     def __init__(
         self,
@@ -194,10 +252,16 @@ class _Stage:
         total: int,
         progress: ProgressFn | None,
         memory: int,
+        tolerance: float = 0.0,
+        window: int = 5,
     ) -> None:
         self.p, self.objective, self.history = p, objective, history
         self.total, self.progress, self.memory = total, progress, memory
+        self.tolerance, self.window = tolerance, window
         self.last = float("nan")
+        self.last_data = float("nan")
+        self.data: list[float] = []
+        self.converged = False
 
     def value_and_grad(self, x: np.ndarray) -> tuple[float, np.ndarray]:
         import torch
@@ -205,31 +269,28 @@ class _Stage:
         with torch.no_grad():
             self.p.copy_(torch.from_numpy(x.reshape(self.p.shape)))
         self.p.grad = None
-        loss, _ = self.objective()
+        loss, data = self.objective()
         loss.backward()
-        self.last = float(loss.detach())
+        self.last, self.last_data = float(loss.detach()), float(data.detach())
         return self.last, self.p.grad.detach().cpu().numpy().astype(np.float64).ravel()
 
     def on_iteration(self, x: np.ndarray) -> None:
         self.history.append(self.last)
+        self.data.append(self.last_data)
         if self.progress is not None:
             self.progress(len(self.history), self.total, self.last)
+        if self.tolerance > 0 and len(self.data) > self.window:
+            before = self.data[-1 - self.window]
+            if before - self.data[-1] < self.tolerance * abs(before):
+                self.converged = True
+                raise StopIteration
 
 
 def control_point_indices(template: TriangleMesh, count: int) -> np.ndarray:
     """(M,) sorted vertex indices: a farthest-point sample of ``count`` template vertices,
-    from the vertex nearest the centroid; all of them where ``count`` >= N. Deterministic."""
-    points = np.asarray(template.vertices, dtype=np.float64)
-    if count >= len(points):
-        return np.arange(len(points))
-    first = int(np.argmin(np.linalg.norm(points - points.mean(axis=0), axis=1)))
-    chosen = [first]
-    gap = np.linalg.norm(points - points[first], axis=1)
-    for _ in range(count - 1):
-        nxt = int(np.argmax(gap))
-        chosen.append(nxt)
-        gap = np.minimum(gap, np.linalg.norm(points - points[nxt], axis=1))
-    return np.array(sorted(chosen))
+    from the vertex nearest the centroid; all of them where ``count`` >= N. Deterministic
+    and nested (the sample of M is part of every larger one)."""
+    return farthest_point_sample(template.vertices, count)
 
 
 def control_owners(template: TriangleMesh, control: np.ndarray) -> np.ndarray:
@@ -269,6 +330,8 @@ class _Problem:
     control: Any
     passive: Any
     order: Any
+    data: Callable[[float], DataTerm]
+    """The data term of a width (fraction of the diagonal), shared by every stage."""
 
     @property
     def q_control(self) -> Any:
@@ -310,38 +373,93 @@ class _Problem:
             out[passive] = shot.extra_points
         return out
 
-    def data_term(self, p: Any, kernel: VarifoldKernel, t_self: Any, steps: int) -> Any:
+    def data_term(self, p: Any, data: DataTerm, steps: int) -> Any:
         """e(Exp*_p(S), T) / ⟨T, T⟩ shot with ``steps`` Ralston steps; differentiable."""
         measure = face_measure(self.shoot(p, steps), self.faces)
-        return varifold_distance(measure, self.target, kernel, t_self) / t_self
+        if data.shape_clusters is not None:
+            measure = compress_measure(measure, data.shape_clusters)
+        return varifold_distance(measure, data.target, data.kernel, data.t_self) / data.t_self
 
-    def kernel(self, width: float) -> tuple[VarifoldKernel, Any]:
-        """The varifold kernel of a width (fraction of the diagonal) and ⟨T, T⟩ under it."""
-        import torch
 
-        kernel = VarifoldKernel(space=width * self.diagonal, normal=self.settings.normal_sigma)
-        with torch.no_grad():
-            return kernel, inner(self.target, self.target, kernel)
+@dataclass(frozen=True)
+class DataTerm:
+    """The data term at one width: its kernel, the target's measure (compressed where the
+    width allows) and ⟨T, T⟩, and the clusters the shape's faces merge into (or None)."""
+
+    kernel: VarifoldKernel
+    target: tuple[Any, Any, Any]
+    t_self: Any
+    shape_clusters: FaceClusters | None
+
+
+def cluster_count(width: float, faces: int, factor: float) -> int | None:
+    """Clusters the faces of a measure merge into at a data-term width (fraction of the
+    diagonal), or None to keep every face: ``factor`` / width², so that a cluster spans a
+    small fraction of the kernel even where the shape is stretched most."""
+    count = int(np.ceil(factor / width**2))
+    return None if count >= faces // 2 else count
+
+
+def data_term_at(
+    width: float,
+    template: TriangleMesh,
+    target: TriangleMesh,
+    target_measure: tuple[Any, Any, Any],
+    diagonal: float,
+    settings: FitSettings,
+) -> DataTerm:
+    """The :class:`DataTerm` of a width (fraction of the target's diagonal)."""
+    import torch
+
+    kernel = VarifoldKernel(space=width * diagonal, normal=settings.normal_sigma)
+    count = None
+    if settings.cluster_factor > 0:
+        count = cluster_count(width, min(template.n_faces, target.n_faces), settings.cluster_factor)
+    shape_clusters = None
+    if count is not None:
+        shape_clusters = face_clusters(template.face_centers(), count)
+        target_measure = compress_measure(
+            target_measure, face_clusters(target.face_centers(), count)
+        )
+    with torch.no_grad():
+        t_self = inner(target_measure, target_measure, kernel)
+    return DataTerm(kernel, target_measure, t_self, shape_clusters)
 
 
 def _minimise(stage: _Stage, x0: np.ndarray, iterations: int, bounds: Any = None) -> np.ndarray:
-    """L-BFGS-B from ``x0`` for at most ``iterations`` iterations; the best point found."""
+    """L-BFGS-B from ``x0`` for at most ``iterations`` iterations; the point it ends on.
+
+    With the stage's tolerance, scipy's own tests (which stop on one small step) are off,
+    and a run L-BFGS-B gives up early (its line search failed) starts again from where it
+    got to, with a fresh memory, while the data term still falls.
+    """
     from scipy.optimize import minimize
 
-    answer = minimize(
-        stage.value_and_grad,
-        x0,
-        jac=True,
-        method="L-BFGS-B",
-        bounds=bounds,
-        callback=stage.on_iteration,
-        options={
-            "maxiter": iterations,
-            "maxcor": stage.memory,
-            "maxfun": 3 * iterations,
-        },
-    )
-    return np.asarray(answer.x)
+    options: dict[str, Any] = {
+        "maxiter": iterations,
+        "maxcor": stage.memory,
+        "maxfun": 3 * iterations,
+    }
+    if stage.tolerance > 0:
+        options.update(ftol=0.0, gtol=0.0)
+    x = np.asarray(x0)
+    left = iterations
+    while True:
+        done = len(stage.data)
+        answer = minimize(
+            stage.value_and_grad,
+            x,
+            jac=True,
+            method="L-BFGS-B",
+            bounds=bounds,
+            callback=stage.on_iteration,
+            options={**options, "maxiter": left, "maxfun": 3 * left},
+        )
+        x = np.asarray(answer.x)
+        ran = len(stage.data) - done
+        left -= ran
+        if stage.tolerance <= 0 or stage.converged or left <= 0 or ran == 0:
+            return x
 
 
 def nearest_blend(
@@ -380,11 +498,11 @@ def nearest_blend(
     dtype = problem.q0.dtype
     basis = torch.as_tensor(np.stack([library[k] for k in chosen]), dtype=dtype)
     weights = torch.zeros(len(chosen), dtype=dtype, requires_grad=True)
-    kernel, t_self = problem.kernel(settings.blend_width)
+    data = problem.data(settings.blend_width)
 
     def objective() -> tuple[Any, Any]:
         p = torch.einsum("k,kij->ij", weights, basis)
-        e = problem.data_term(p, kernel, t_self, settings.blend_steps)
+        e = problem.data_term(p, data, settings.blend_steps)
         return settings.data_weight * e, e
 
     x0 = np.zeros(len(chosen))
@@ -392,6 +510,19 @@ def nearest_blend(
     stage = _Stage(weights, objective, history, total, progress, settings.history)
     w = _minimise(stage, x0, settings.blend_iterations, bounds=[(0.0, 1.0)] * len(chosen))
     return {key: float(v) for key, v in zip(chosen, w, strict=True)}
+
+
+def stage_control_points(settings: FitSettings, n_vertices: int) -> list[int]:
+    """Control points of each stage (every vertex where the settings say None)."""
+    counts = settings.control_points
+    if not isinstance(counts, tuple):
+        counts = (counts,) * len(settings.widths)
+    if len(counts) != len(settings.widths):
+        raise InvalidInput("fit settings: control_points needs one entry per stage")
+    for count in counts:
+        if count is not None and count < 1:
+            raise InvalidInput(f"fit settings: control_points must be >= 1, got {count}")
+    return [min(n_vertices, c or n_vertices) for c in counts]
 
 
 def _fit(
@@ -411,83 +542,144 @@ def _fit(
         device = torch.device("cpu")
     start = time.perf_counter()
     real = getattr(torch, settings.dtype)
-    faces = torch.as_tensor(template.faces, device=device)
     n = template.n_vertices
-    control = control_point_indices(template, settings.control_points or n)
-    passive = np.setdiff1d(np.arange(n), control)
-    order = np.argsort(np.concatenate([control, passive]))
-    problem = _Problem(
-        q0=torch.as_tensor(np.asarray(template.vertices), dtype=real, device=device),
-        faces=faces,
-        target=face_measure(
-            torch.as_tensor(np.asarray(target.vertices), dtype=real, device=device),
-            torch.as_tensor(target.faces, device=device),
-        ),
-        diagonal=_diagonal(target),
-        settings=settings,
-        backend=backend,
-        control=torch.as_tensor(control, device=device),
-        passive=torch.as_tensor(passive, device=device),
-        order=torch.as_tensor(order, device=device),
+    counts = stage_control_points(settings, n)
+    q0 = torch.as_tensor(np.asarray(template.vertices), dtype=real, device=device)
+    faces = torch.as_tensor(template.faces, device=device)
+    measure = face_measure(
+        torch.as_tensor(np.asarray(target.vertices), dtype=real, device=device),
+        torch.as_tensor(target.faces, device=device),
     )
+    diagonal = _diagonal(target)
+    problems: dict[int, _Problem] = {}
+    data_terms: dict[float, DataTerm] = {}
 
-    owners = control_owners(template, control) if len(passive) else None
+    def data_at(width: float) -> DataTerm:
+        if width not in data_terms:
+            data_terms[width] = data_term_at(width, template, target, measure, diagonal, settings)
+        return data_terms[width]
 
-    def on_control(momentum: np.ndarray) -> np.ndarray:
+    def problem_of(count: int) -> _Problem:
+        if count not in problems:
+            control = control_point_indices(template, count)
+            passive = np.setdiff1d(np.arange(n), control)
+            order = np.argsort(np.concatenate([control, passive]))
+            problems[count] = _Problem(
+                q0=q0,
+                faces=faces,
+                target=measure,
+                diagonal=diagonal,
+                settings=settings,
+                backend=backend,
+                control=torch.as_tensor(control, device=device),
+                passive=torch.as_tensor(passive, device=device),
+                order=torch.as_tensor(order, device=device),
+                data=data_at,
+            )
+        return problems[count]
+
+    def on_control(problem: _Problem, momentum: np.ndarray) -> np.ndarray:
+        """(M, 3) float64: an (N, 3) momentum lumped onto the problem's control points
+        (exact where it is already zero off them)."""
         if np.shape(momentum) != (n, 3):
             raise InvalidInput(f"a momentum on this template must have shape ({n}, 3)")
-        if owners is None:
+        control = problem.control.cpu().numpy()
+        if len(control) == n:
             return np.asarray(momentum, dtype=np.float64)
+        owners = control_owners(template, control)
         return lump_momentum(owners, len(control), momentum)
+
+    def on_template(problem: _Problem, p: np.ndarray) -> np.ndarray:
+        full = np.zeros((n, 3))
+        full[problem.control.cpu().numpy()] = p
+        return full
 
     use_library = initial is None and library is not None
     total_iterations = sum(settings.iterations) + (settings.blend_iterations if use_library else 0)
     history: list[float] = []
     blend: dict[str, float] = {}
+    stages: list[StageReport] = []
+    first = problem_of(counts[0]) if counts else problem_of(n)
     if initial is not None:
-        p0 = on_control(initial)
+        full0 = np.asarray(initial, dtype=np.float64)
+        on_control(first, full0)  # checks its shape
     elif library is not None:
-        lumped = {key: on_control(m).astype(np.float32) for key, m in library.items()}
-        blend = nearest_blend(problem, target, lumped, history, total_iterations, progress)
-        p0 = np.zeros((len(control), 3))
+        clock = time.perf_counter()
+        lumped = {key: on_control(first, m).astype(np.float32) for key, m in library.items()}
+        blend = nearest_blend(first, target, lumped, history, total_iterations, progress)
+        p0 = np.zeros((len(first.control), 3))
         for key, w in blend.items():
             p0 += w * np.asarray(lumped[key], dtype=np.float64)
+        full0 = on_template(first, p0)
+        stages.append(
+            _report(first, "blend", settings.blend_width, len(history), clock, p0, target)
+        )
     else:
-        p0 = np.zeros((len(control), 3))
-    p = torch.tensor(np.asarray(p0), dtype=real, device=device, requires_grad=True)
+        full0 = np.zeros((n, 3))
+    full = full0
     data_value = float("nan")
     last = len(settings.widths) - 1
-    for index, (width, iterations) in enumerate(
-        zip(settings.widths, settings.iterations, strict=True)
+    for index, (width, iterations, count) in enumerate(
+        zip(settings.widths, settings.iterations, counts, strict=True)
     ):
-        kernel, t_self = problem.kernel(width)
+        clock = time.perf_counter()
+        problem = problem_of(count)
+        p = torch.tensor(on_control(problem, full), dtype=real, device=device, requires_grad=True)
+        data = problem.data(width)
         coarse = settings.coarse_steps if index < last else None
         steps = settings.steps if coarse is None else coarse
 
         def objective(
-            kernel: VarifoldKernel = kernel, t_self: torch.Tensor = t_self, steps: int = steps
+            problem: _Problem = problem,
+            p: torch.Tensor = p,
+            data: DataTerm = data,
+            steps: int = steps,
         ) -> tuple:
-            e = problem.data_term(p, kernel, t_self, steps)
+            e = problem.data_term(p, data, steps)
             v0, _ = backend.field_torch(problem.q_control, p, settings.sigma)
             kinetic = 0.5 * (p * v0).sum()
             return settings.data_weight * e + kinetic, e
 
-        stage = _Stage(p, objective, history, total_iterations, progress, settings.history)
+        stage = _Stage(
+            p,
+            objective,
+            history,
+            total_iterations,
+            progress,
+            settings.history,
+            settings.tolerance,
+            settings.window,
+        )
+        before = len(history)
         x = _minimise(stage, p.detach().cpu().numpy().astype(np.float64).ravel(), iterations)
         with torch.no_grad():
             p.copy_(torch.from_numpy(x.reshape(p.shape)))
             data_value = float(objective()[1])
+        full = on_template(problem, p.detach().cpu().numpy().astype(np.float64))
+        if settings.goal > 0 or settings.tolerance > 0:
+            report = _report(
+                problem,
+                f"stage {index + 1}",
+                width,
+                len(history) - before,
+                clock,
+                p.detach().cpu().numpy(),
+                target,
+            )
+            stages.append(report)
+            if settings.goal > 0 and report.relative_distance <= settings.goal:
+                break
     done = len(history)
-    momentum = np.zeros((n, 3), dtype=np.float32)
-    momentum[control] = p.detach().cpu().numpy()
+    momentum = full.astype(np.float32)
     with torch.no_grad():
-        v0, _ = backend.field_torch(problem.q_control, p, settings.sigma)
-        kinetic = float(0.5 * (p * v0).sum())
+        pt = torch.as_tensor(momentum, dtype=real, device=device)
+        v0, _ = backend.field_torch(q0, pt, settings.sigma)
+        kinetic = float(0.5 * (pt * v0).sum())
     # the answer is shot as any momentum is, on the whole template
     q1 = exp_map(template.vertices, momentum, sigma=settings.sigma, backend=backend).points
     shape = template.with_vertices(np.asarray(q1, dtype=np.float64))
-    seconds = time.perf_counter() - start
     distance = mean_surface_distance(shape, target)
+    seconds = time.perf_counter() - start
     return FitResult(
         momentum=momentum,
         shape=shape,
@@ -497,6 +689,30 @@ def _fit(
         kinetic_energy=kinetic,
         mean_distance=distance,
         history=history,
-        relative_distance=distance / problem.diagonal,
+        relative_distance=distance / diagonal,
         blend=blend,
+        stages=stages,
+    )
+
+
+def _report(
+    problem: _Problem,
+    name: str,
+    width: float,
+    iterations: int,
+    clock: float,
+    p: np.ndarray,
+    target: TriangleMesh,
+) -> StageReport:
+    """How far a stage got: the shape of its momentum ``p`` (M, 3) against the target."""
+    shot = problem.shoot_numpy(np.asarray(p, dtype=np.float32), problem.settings.steps)
+    faces = problem.faces.cpu().numpy()
+    distance = mean_surface_distance(TriangleMesh(shot.astype(np.float64), faces), target)
+    return StageReport(
+        name=name,
+        width=width,
+        control_points=len(problem.control),
+        iterations=iterations,
+        seconds=time.perf_counter() - clock,
+        relative_distance=distance / problem.diagonal,
     )

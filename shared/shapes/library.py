@@ -20,6 +20,7 @@ import zipfile
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -229,3 +230,121 @@ def _species_from_key(key: str) -> tuple[int, str, int]:
     if len(digits) >= 2:
         return int(digits[:-1]), f"species {int(digits[:-1])}", int(digits[-1])
     return 0, key, 0
+
+
+FITS_FILE = "fits.csv"
+"""``key,relative_distance,source``: the seeds added by Log* (``samara library add``) and how
+close their fits came (mean surface distance over the scan's diagonal)."""
+
+FITS_HEADER = ("key", "relative_distance", "source")
+
+
+def _protected_folders() -> list[Path]:
+    """Libraries no command writes into: the shipped one and the shared natural ones."""
+    from shared.config import DEFAULT_NATURAL_LIBRARY
+
+    return [BUILTIN_DIR.resolve(), DEFAULT_NATURAL_LIBRARY.parent.resolve()]
+
+
+def check_addable(library: SeedLibrary, key: str, species: str) -> Path:
+    """The library's folder, if seed ``key`` of ``species`` may be added to it; else
+    LibraryError: the shipped or a shared library, a bad or taken key, a bad species."""
+    if library.path is None:
+        raise LibraryError(f"library {library.name!r} has no folder to add to")
+    folder = library.path.resolve()
+    for protected in _protected_folders():
+        if folder == protected or protected in folder.parents:
+            raise LibraryError(
+                f"{library.path}: the shipped and shared libraries are never written to; "
+                "copy the library to a folder of your own and add to that"
+            )
+    if not SEED_KEY.match(key):
+        raise LibraryError(f"seed key {key!r} is not valid (letters, digits, _ . -; 64 at most)")
+    if key in library.momenta:
+        raise LibraryError(f"library {library.name!r} already has a seed {key!r}")
+    if not species.strip() or any(c in species for c in ",\n\r"):
+        raise LibraryError(f"species {species!r}: give a name without commas or line breaks")
+    return folder
+
+
+def add_seed(
+    library: SeedLibrary,
+    key: str,
+    momentum: np.ndarray,
+    species: str,
+    relative_distance: float,
+    source: str,
+) -> Path:
+    """Add seed ``key`` (momentum (N, 3) on the library's template) to the library's own
+    folder: ``momenta.npz`` and ``species.csv`` rewritten, a row appended to ``fits.csv``.
+
+    Refuses (LibraryError) the shipped and shared libraries, a key already there, a bad
+    key; everything is checked before anything is written, and each file is replaced whole
+    (written beside it, then renamed), so a refusal or a crash loses nothing.
+    """
+    import os
+
+    folder = check_addable(library, key, species)
+    checked = check_momentum(np.asarray(momentum), library.template.n_vertices, key)
+    momenta = {**library.momenta, key: checked}
+    rows = _species_rows(folder / SPECIES_FILE, library)
+    ids = {name: sid for sid, name, _ in rows.values()}
+    sid = ids.get(species, max([int(s) for s in ids.values()] + [-1]) + 1)
+    specimen = sum(1 for _, name, _ in rows.values() if name == species)
+    rows[key] = (sid, species, specimen)
+    fits = []
+    if (folder / FITS_FILE).is_file():
+        with (folder / FITS_FILE).open(newline="") as fh:
+            fits = [row for row in csv.reader(fh)][1:]
+    fits.append([key, f"{relative_distance:.6g}", source])
+
+    def replace(name: str, write: Any) -> None:
+        temporary = folder / f".{name}.partial"
+        write(temporary)
+        os.replace(temporary, folder / name)
+
+    replace(MOMENTA_FILE, lambda p: _savez(p, momenta))
+    replace(
+        SPECIES_FILE, lambda p: _write_csv(p, SPECIES_HEADER, [[k, *v] for k, v in rows.items()])
+    )
+    replace(FITS_FILE, lambda p: _write_csv(p, FITS_HEADER, fits))
+    return folder
+
+
+def _savez(path: Path, momenta: dict[str, np.ndarray]) -> None:
+    with path.open("wb") as fh:
+        np.savez_compressed(fh, **momenta)  # type: ignore[arg-type]
+
+
+def _write_csv(path: Path, header: Sequence[str], rows: Iterable[Sequence[Any]]) -> None:
+    with path.open("w", newline="") as fh:
+        writer = csv.writer(fh)
+        writer.writerow(header)
+        writer.writerows(rows)
+
+
+def _species_rows(path: Path, library: SeedLibrary) -> dict[str, tuple[int, str, int]]:
+    """key -> (species_id, species, specimen) of every seed, from species.csv where present."""
+    rows: dict[str, tuple[int, str, int]] = {}
+    if path.is_file():
+        with path.open(newline="") as fh:
+            for row in list(csv.reader(fh))[1:]:
+                if len(row) >= 4:
+                    rows[row[0].strip()] = (int(row[1]), row[2].strip(), int(row[3]))
+    for key in library.keys:
+        rows.setdefault(key, _species_from_key(key))
+    return rows
+
+
+def load_fits(library: SeedLibrary) -> dict[str, float]:
+    """key -> relative fit distance of the seeds added by Log* (empty if none)."""
+    if library.path is None or not (library.path / FITS_FILE).is_file():
+        return {}
+    out: dict[str, float] = {}
+    with (library.path / FITS_FILE).open(newline="") as fh:
+        for line, row in enumerate(list(csv.reader(fh))[1:], start=2):
+            try:
+                out[row[0]] = float(row[1])
+            except (IndexError, ValueError):
+                raise LibraryError(f"{library.path / FITS_FILE}:{line}: bad row {row}") from None
+    return out

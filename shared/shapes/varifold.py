@@ -189,3 +189,71 @@ def mesh_measure(mesh: TriangleMesh, dtype: Any = None) -> tuple[Any, Any, Any]:
     v = torch.as_tensor(np.asarray(mesh.vertices), dtype=dtype or torch.float32)
     f = torch.as_tensor(mesh.faces)
     return face_measure(v, f)
+
+
+def farthest_point_sample(points: np.ndarray, count: int) -> np.ndarray:
+    """(K,) sorted indices of a farthest-point sample of ``count`` of ``points`` (n, 3), from
+    the point nearest their centroid; all of them where ``count`` >= n. Deterministic, and
+    nested: the sample of K points is part of every larger one."""
+    points = np.asarray(points, dtype=np.float64)
+    if count >= len(points):
+        return np.arange(len(points))
+    first = int(np.argmin(np.linalg.norm(points - points.mean(axis=0), axis=1)))
+    chosen = [first]
+    gap = np.linalg.norm(points - points[first], axis=1)
+    for _ in range(count - 1):
+        nxt = int(np.argmax(gap))
+        chosen.append(nxt)
+        gap = np.minimum(gap, np.linalg.norm(points - points[nxt], axis=1))
+    return np.array(sorted(chosen))
+
+
+@dataclass(frozen=True)
+class FaceClusters:
+    """Faces grouped into ``count`` clusters (each face to its nearest farthest-point sample
+    of the face centres): ``order`` (m,) sorts the faces by cluster, ``ends`` (K,) where each
+    cluster's run ends in that order."""
+
+    order: np.ndarray
+    ends: np.ndarray
+
+    @property
+    def count(self) -> int:
+        return len(self.ends)
+
+
+def face_clusters(centres: np.ndarray, count: int) -> FaceClusters:
+    """:class:`FaceClusters` of ``count`` clusters of faces with these centres (m, 3)."""
+    from scipy.spatial import cKDTree
+
+    centres = np.asarray(centres, dtype=np.float64)
+    sample = farthest_point_sample(centres, count)
+    labels = np.asarray(cKDTree(centres[sample]).query(centres)[1])
+    order = np.argsort(labels, kind="stable")
+    ends = np.cumsum(np.bincount(labels, minlength=len(sample)))
+    return FaceClusters(order=order, ends=ends)
+
+
+def compress_measure(measure: tuple[Any, Any, Any], clusters: FaceClusters) -> tuple[Any, Any, Any]:
+    """A face measure with each cluster of faces merged into one: its area the cluster's,
+    its centre the area-weighted mean, its normal the area-weighted mean direction.
+
+    At a kernel width several times a cluster's size the inner products barely change, at a
+    fraction of the pairs. Differentiable; the sums run in a fixed order (float64 prefix
+    sums), so the gradient has the same bits on every run.
+    """
+    import torch
+
+    centres, normals, areas = measure
+    order = torch.as_tensor(clusters.order, device=areas.device)
+    ends = torch.as_tensor(clusters.ends - 1, device=areas.device)
+
+    def sums(x: Any) -> Any:
+        run = torch.cumsum(x.index_select(0, order).double(), dim=0).index_select(0, ends)
+        return torch.diff(run, dim=0, prepend=torch.zeros_like(run[:1])).to(x.dtype)
+
+    a = sums(areas[:, None])[:, 0]
+    c = sums(centres * areas[:, None]) / a.clamp_min(1e-30)[:, None]
+    n = sums(normals * areas[:, None])
+    n = n / torch.linalg.norm(n, dim=1).clamp_min(1e-30)[:, None]
+    return c, n, a

@@ -1,0 +1,49 @@
+"""``samara bench log-fit``: parses, runs :mod:`services.bench.log_fit`, prints."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import typer
+
+from cli.apps import bench_app
+from cli.output import command_errors, emit, note, settings
+
+
+@bench_app.command("log-fit")
+def bench_log_fit(
+    library: str = typer.Option("natural5000", "--library", help="a library name or folder"),
+    targets: str | None = typer.Option(
+        None, "--targets", help="only these targets: seed120,random3 (default: every one)"
+    ),
+    out: Path | None = typer.Option(None, "--out", help="also write the report here (JSON)"),
+    backend: str = typer.Option("auto", "--backend", help="auto, native, keops, torch"),
+    as_json: bool = typer.Option(False, "--json", help="print one JSON object"),
+) -> None:
+    """Log*'s protocol: one seed of every species (its species withheld), five random
+    shapes of the library's energy (two remeshed); each target's distance and time."""
+    with command_errors():
+        from services.bench.log_fit import log_fit_benchmark
+        from shared.shapes.library import load_library
+
+        lib = load_library(library, settings().library_dirs)
+        names = [t.strip() for t in targets.split(",") if t.strip()] if targets else None
+        report = log_fit_benchmark(
+            lib, names, backend, on_target=lambda n, i, k: note(f"[{i + 1}/{k}] fitting {n}")
+        )
+        if out is not None:
+            out.write_text(json.dumps(report, indent=1) + "\n")
+        s = report["summary"]
+        human = "\n".join(
+            [
+                f"{r['name']:<10} {r['kind']:<9} {100 * r['relative_distance']:6.2f} %  "
+                f"{r['seconds']:6.1f} s"
+                for r in report["targets"]
+            ]
+            + [
+                f"median {100 * s['median_relative_distance']:.2f} %, worst "
+                f"{100 * s['max_relative_distance']:.2f} %, slowest {s['max_seconds']:.1f} s"
+            ]
+        )
+        emit(report, as_json, human=human)
