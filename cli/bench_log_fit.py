@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 
 import typer
@@ -18,22 +19,49 @@ def bench_log_fit(
         None, "--targets", help="only these targets: seed120,random3 (default: every one)"
     ),
     out: Path | None = typer.Option(None, "--out", help="also write the report here (JSON)"),
+    merge: bool = typer.Option(
+        False, "--merge", help="put these targets into the report already at --out"
+    ),
+    markdown: Path | None = typer.Option(
+        None, "--markdown", help="also write the docs page of the (merged) report here"
+    ),
+    render_only: Path | None = typer.Option(
+        None, "--from", help="fit nothing: write --markdown from this saved report"
+    ),
     backend: str = typer.Option("auto", "--backend", help="auto, native, keops, torch"),
     as_json: bool = typer.Option(False, "--json", help="print one JSON object"),
 ) -> None:
     """Log*'s protocol: one seed of every species (its species withheld), five random
     shapes of the library's energy (two remeshed); each target's distance and time."""
     with command_errors():
-        from services.bench.log_fit import log_fit_benchmark
+        from services.bench.log_fit import log_fit_benchmark, markdown_page, merge_reports
+        from shared.errors import InvalidInput
         from shared.shapes.library import load_library
 
+        command = "samara bench log-fit " + " ".join(sys.argv[3:])
+        if render_only is not None:
+            if markdown is None:
+                raise InvalidInput("--from needs --markdown: the page to write")
+            report = json.loads(render_only.read_text())
+            markdown.write_text(markdown_page(report, report.get("command", command)))
+            emit({"markdown": str(markdown)}, as_json)
+            return
+        if merge and (out is None or not out.is_file()):
+            raise InvalidInput("--merge needs --out naming a report that exists")
         lib = load_library(library, settings().library_dirs)
         names = [t.strip() for t in targets.split(",") if t.strip()] if targets else None
         report = log_fit_benchmark(
             lib, names, backend, on_target=lambda n, i, k: note(f"[{i + 1}/{k}] fitting {n}")
         )
+        report["command"] = command
+        if merge and out is not None:
+            old = json.loads(out.read_text())
+            report = merge_reports(old, report)
+            report["command"] = "; ".join(filter(None, [old.get("command"), command]))
         if out is not None:
             out.write_text(json.dumps(report, indent=1) + "\n")
+        if markdown is not None:
+            markdown.write_text(markdown_page(report, report["command"]))
         s = report["summary"]
         human = "\n".join(
             [

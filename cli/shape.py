@@ -216,6 +216,7 @@ def fit_payload(result: Any, report: Any) -> dict[str, Any]:
 
     return {
         "seconds": result.seconds,
+        "cpu_seconds": result.cpu_seconds,
         "iterations": result.iterations,
         "data_term": result.data_term,
         "mean_distance": result.mean_distance,

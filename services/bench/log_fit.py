@@ -46,6 +46,7 @@ def fit_target(
         "target_vertices": target.mesh.n_vertices,
         "relative_distance": result.relative_distance,
         "seconds": result.seconds,
+        "cpu_seconds": result.cpu_seconds,
         "iterations": result.iterations,
         "kinetic_energy": result.kinetic_energy,
         "blend": {k: w for k, w in result.blend.items() if w > 0},
@@ -79,22 +80,92 @@ def log_fit_benchmark(
         if on_target is not None:
             on_target(target.name, index, len(targets))
         rows.append(fit_target(library, target, settings))
-    distances = [r["relative_distance"] for r in rows]
-    seconds = [r["seconds"] for r in rows]
     return {
         "library": library.name,
         "threads": torch.get_num_threads(),
         "cpus": os.cpu_count(),
         "machine": platform.processor() or platform.machine(),
-        "settings": {k: v for k, v in settings.__dict__.items() if k != "backend"},
+        "settings": _settings_json(settings),
         "targets": rows,
-        "summary": {
-            "count": len(rows),
-            "median_relative_distance": statistics.median(distances) if rows else None,
-            "max_relative_distance": max(distances, default=None),
-            "max_seconds": max(seconds, default=None),
-            "median_goal": MEDIAN_GOAL,
-            "worst_goal": WORST_GOAL,
-            "seconds_goal": SECONDS_GOAL,
-        },
+        "summary": summarise(rows),
     }
+
+
+def _settings_json(settings: FitSettings) -> dict[str, Any]:
+    """The settings as they read back from JSON (tuples as lists)."""
+    import json
+
+    return dict(
+        json.loads(json.dumps({k: v for k, v in settings.__dict__.items() if k != "backend"}))
+    )
+
+
+def merge_reports(old: dict[str, Any], new: dict[str, Any]) -> dict[str, Any]:
+    """``old`` with the targets of ``new`` put in (replacing any of the same name), the
+    summary recomputed; the two must come from the same library and settings."""
+    from shared.errors import InvalidInput
+
+    if old.get("library") != new["library"] or old.get("settings") != new["settings"]:
+        raise InvalidInput("the reports to merge come from different libraries or settings")
+    rows = {r["name"]: r for r in old["targets"]}
+    rows.update({r["name"]: r for r in new["targets"]})
+    merged = {**new, "targets": list(rows.values())}
+    merged["summary"] = summarise(merged["targets"])
+    return merged
+
+
+def summarise(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """The report's summary of its targets' rows."""
+    distances = [r["relative_distance"] for r in rows]
+    seconds = [r["seconds"] for r in rows]
+    return {
+        "count": len(rows),
+        "median_relative_distance": statistics.median(distances) if rows else None,
+        "max_relative_distance": max(distances, default=None),
+        "max_seconds": max(seconds, default=None),
+        "max_cpu_seconds": max((r.get("cpu_seconds", float("nan")) for r in rows), default=None),
+        "median_goal": MEDIAN_GOAL,
+        "worst_goal": WORST_GOAL,
+        "seconds_goal": SECONDS_GOAL,
+    }
+
+
+def markdown_page(report: dict[str, Any], command: str) -> str:
+    """docs/studies/log-fit.md: the table of every target of a report, and its command."""
+    s = report["summary"]
+    lines = [
+        "# Log* on unseen shapes: the protocol",
+        "",
+        "Generated from `log-fit.json` beside this page by",
+        "",
+        f"    {command}",
+        "",
+        "Targets: one seed of every species of the library, fitted with its whole species",
+        "withheld; shapes shot from random smooth momenta with the library's median kinetic",
+        "energy (random3 and random4 lift the disk far out of its plane); random0 subdivided",
+        "and random3 simplified to another vertex count. Distance: mean surface distance of",
+        "the returned momentum's own Exp* to the target, both ways, over the target's",
+        "bounding-box diagonal. `seconds` is the fit's wall-clock time, `cpu s` its processor",
+        f"time over all threads ({report['threads']} threads, {report['cpus']} CPUs; on a",
+        "loaded machine the wall-clock time counts the waits).",
+        "",
+        "| target | kind | vertices | distance | seconds | cpu s | iterations | blend |",
+        "| --- | --- | ---: | ---: | ---: | ---: | ---: | --- |",
+    ]
+    for r in report["targets"]:
+        blend = ", ".join(f"{k} {w:.2f}" for k, w in sorted(r["blend"].items())) or "none"
+        lines.append(
+            f"| {r['name']} | {r['kind']} | {r['target_vertices']} | "
+            f"{100 * r['relative_distance']:.2f} % | {r['seconds']:.0f} | "
+            f"{r.get('cpu_seconds', float('nan')):.0f} | {r['iterations']} | {blend} |"
+        )
+    lines += [
+        "",
+        f"{s['count']} targets: median {100 * s['median_relative_distance']:.2f} %, worst "
+        f"{100 * s['max_relative_distance']:.2f} % (bars: median ≤ "
+        f"{100 * s['median_goal']:.0f} %, none above {100 * s['worst_goal']:.0f} %); slowest "
+        f"fit {s['max_seconds']:.0f} s wall-clock, {s['max_cpu_seconds']:.0f} s of processor "
+        "time.",
+        "",
+    ]
+    return "\n".join(lines)

@@ -164,6 +164,9 @@ class FitResult:
     """``mean_distance`` over the target's bounding-box diagonal."""
     blend: dict[str, float] = field(default_factory=dict)
     """The library blend the fit started from (key -> weight); empty without a library."""
+    cpu_seconds: float = float("nan")
+    """Processor time of the fit, all threads together (on a loaded machine, ``seconds``
+    counts the waits; ``cpu_seconds`` / threads is the time an idle machine would take)."""
     stages: list[StageReport] = field(default_factory=list)
     """Each stage's outcome (with a tolerance or a goal: the legacy fixed schedule skips
     the extra shots)."""
@@ -540,7 +543,7 @@ def _fit(
         device = torch.device(getattr(backend, "device", "cpu"))
     else:
         device = torch.device("cpu")
-    start = time.perf_counter()
+    start, cpu_start = time.perf_counter(), time.process_time()
     real = getattr(torch, settings.dtype)
     n = template.n_vertices
     counts = stage_control_points(settings, n)
@@ -680,6 +683,7 @@ def _fit(
     shape = template.with_vertices(np.asarray(q1, dtype=np.float64))
     distance = mean_surface_distance(shape, target)
     seconds = time.perf_counter() - start
+    cpu_seconds = time.process_time() - cpu_start
     return FitResult(
         momentum=momentum,
         shape=shape,
@@ -691,6 +695,7 @@ def _fit(
         history=history,
         relative_distance=distance / diagonal,
         blend=blend,
+        cpu_seconds=cpu_seconds,
         stages=stages,
     )
 
