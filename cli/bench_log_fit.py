@@ -25,8 +25,8 @@ def bench_log_fit(
     markdown: Path | None = typer.Option(
         None, "--markdown", help="also write the docs page of the (merged) report here"
     ),
-    render_only: Path | None = typer.Option(
-        None, "--from", help="fit nothing: write --markdown from this saved report"
+    render_only: str | None = typer.Option(
+        None, "--from", help="fit nothing: merge these saved reports (a,b) into --out/--markdown"
     ),
     backend: str = typer.Option("auto", "--backend", help="auto, native, keops, torch"),
     as_json: bool = typer.Option(False, "--json", help="print one JSON object"),
@@ -40,11 +40,22 @@ def bench_log_fit(
 
         command = "samara bench log-fit " + " ".join(sys.argv[3:])
         if render_only is not None:
-            if markdown is None:
-                raise InvalidInput("--from needs --markdown: the page to write")
-            report = json.loads(render_only.read_text())
-            markdown.write_text(markdown_page(report, report.get("command", command)))
-            emit({"markdown": str(markdown)}, as_json)
+            if markdown is None and out is None:
+                raise InvalidInput("--from needs --out or --markdown: what to write")
+            paths = [Path(p.strip()) for p in render_only.split(",") if p.strip()]
+            for path in paths:
+                if not path.is_file():
+                    raise InvalidInput(f"--from: {path}: no such report")
+            reports = [json.loads(path.read_text()) for path in paths]
+            report = reports[0]
+            for other in reports[1:]:
+                report = merge_reports(report, other)
+            report["command"] = "; ".join(r.get("command", "") for r in reports) + f"; {command}"
+            if out is not None:
+                out.write_text(json.dumps(report, indent=1) + "\n")
+            if markdown is not None:
+                markdown.write_text(markdown_page(report, report["command"]))
+            emit({"out": str(out), "markdown": str(markdown), **report["summary"]}, as_json)
             return
         if merge and (out is None or not out.is_file()):
             raise InvalidInput("--merge needs --out naming a report that exists")

@@ -110,6 +110,7 @@ def merge_reports(old: dict[str, Any], new: dict[str, Any]) -> dict[str, Any]:
     rows = {r["name"]: r for r in old["targets"]}
     rows.update({r["name"]: r for r in new["targets"]})
     merged = {**new, "targets": list(rows.values())}
+    merged.pop("command", None)
     merged["summary"] = summarise(merged["targets"])
     return merged
 

@@ -82,11 +82,16 @@ def test_fit_reports_its_figures(tmp_path: Path) -> None:
     out = tmp_path / "p.npy"
     code, stdout, err = _run(
         "shape", "fit", "--template", str(t_path), "--target", str(g_path), "--out", str(out),
-        "--json",
+        "--png", str(tmp_path / "fit.png"), "--json",
     )  # fmt: skip
     assert code == 0, err
     payload = _json(stdout)
-    assert {"seconds", "iterations", "data_term", "mean_distance"} <= set(payload)
+    assert {"seconds", "cpu_seconds", "iterations", "data_term", "mean_distance"} <= set(payload)
+    stages = payload["stages"]
+    assert stages and {"width", "control_points", "iterations", "seconds"} <= set(stages[0])
+    assert sum(s["iterations"] for s in stages) == payload["iterations"]
+    assert stages[-1]["relative_distance"] > 0
+    assert (tmp_path / "fit.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     lo, hi = target.vertices.min(axis=0), target.vertices.max(axis=0)
     diagonal = float(np.linalg.norm(hi - lo))
     assert np.isclose(payload["relative_distance"], payload["mean_distance"] / diagonal)
