@@ -50,6 +50,9 @@ def bench_log_fit(
             report = reports[0]
             for other in reports[1:]:
                 report = merge_reports(report, other)
+            from shared.shapes.log_protocol import protocol_names
+
+            report["protocol"] = protocol_names(load_library(library, settings().library_dirs))
             report["command"] = "; ".join(r.get("command", "") for r in reports) + f"; {command}"
             if out is not None:
                 out.write_text(json.dumps(report, indent=1) + "\n")

@@ -64,6 +64,7 @@ def log_fit_benchmark(
     import torch
 
     targets = protocol_targets(library)
+    protocol = [t.name for t in targets]
     if names:
         known = {t.name for t in targets}
         missing = sorted(set(names) - known)
@@ -86,6 +87,7 @@ def log_fit_benchmark(
         "cpus": os.cpu_count(),
         "machine": platform.processor() or platform.machine(),
         "settings": _settings_json(settings),
+        "protocol": protocol,
         "targets": rows,
         "summary": summarise(rows),
     }
@@ -143,23 +145,26 @@ def markdown_page(report: dict[str, Any], command: str) -> str:
         "",
         "Targets: one seed of every species of the library, fitted with its whole species",
         "withheld; shapes shot from random smooth momenta with the library's median kinetic",
-        "energy (random3 and random4 lift the disk far out of its plane); random0 subdivided",
-        "and random3 simplified to another vertex count. Distance: mean surface distance of",
-        "the returned momentum's own Exp* to the target, both ways, over the target's",
-        "bounding-box diagonal. `seconds` is the fit's wall-clock time, `cpu s` its processor",
-        f"time over all threads ({report['threads']} threads, {report['cpus']} CPUs; on a",
-        "loaded machine the wall-clock time counts the waits).",
+        "energy, their z components scaled by 0.3, 1, 1, 2.5 and 4 (random1 to random4 move",
+        "the disk far out of its plane); random0 subdivided and random3 simplified to another",
+        "vertex count. Distance: mean surface distance of the returned momentum's own Exp* to",
+        "the target, both ways, over the target's bounding-box diagonal. `seconds` is the",
+        "fit's wall-clock time, `cpu s` its processor time over all threads",
+        f"({report['threads']} threads, {report['cpus']} CPUs; on a loaded machine the",
+        "wall-clock time counts the waits).",
         "",
         "| target | kind | vertices | distance | seconds | cpu s | iterations | blend |",
         "| --- | --- | ---: | ---: | ---: | ---: | ---: | --- |",
     ]
-    for r in report["targets"]:
+    rows = report["targets"]
+    for r in rows:
         blend = ", ".join(f"{k} {w:.2f}" for k, w in sorted(r["blend"].items())) or "none"
         lines.append(
             f"| {r['name']} | {r['kind']} | {r['target_vertices']} | "
             f"{100 * r['relative_distance']:.2f} % | {r['seconds']:.0f} | "
             f"{r.get('cpu_seconds', float('nan')):.0f} | {r['iterations']} | {blend} |"
         )
+    missing = [n for n in report.get("protocol", []) if n not in {r["name"] for r in rows}]
     lines += [
         "",
         f"{s['count']} targets: median {100 * s['median_relative_distance']:.2f} %, worst "
@@ -169,4 +174,6 @@ def markdown_page(report: dict[str, Any], command: str) -> str:
         "time.",
         "",
     ]
+    if missing:
+        lines += [f"Not fitted in this report: {', '.join(missing)}.", ""]
     return "\n".join(lines)

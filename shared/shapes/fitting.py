@@ -137,13 +137,15 @@ UNSEEN = FitSettings(
     blend_candidates=10,
     tolerance=0.01,
     window=5,
-    goal=0.0,
+    goal=0.003,
     cluster_factor=60.0,
 )
 """Coarse to fine in both the data term's width and the momentum's resolution, from the
 library's nearest blend (or zero): a wide kernel on a few control points sees the target's
 overall shape, where a fine one on hundreds of points would stall in the first local
-minimum; each stage runs while its data term still falls."""
+minimum; each stage runs while its data term still falls, and the fit ends after the
+first stage within 0.3 % of the target (a third of the protocol's median bar): the finest
+stages cost the most and, once there, move the shape by less than that."""
 
 
 @dataclass(frozen=True)

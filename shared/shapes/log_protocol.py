@@ -120,6 +120,23 @@ def shot(template: TriangleMesh, momentum: np.ndarray) -> TriangleMesh:
     return template.with_vertices(np.asarray(points, dtype=np.float64))
 
 
+def species_representatives(library: SeedLibrary) -> list[str]:
+    """The first seed of every species of the library (every seed without a species.csv)."""
+    seen: set[str] = set()
+    out = []
+    for key in library.keys:
+        species = library.species.get(key, key)
+        if species not in seen:
+            seen.add(species)
+            out.append(key)
+    return out
+
+
+def protocol_names(library: SeedLibrary, randoms: int = len(RANDOM_LIFTS)) -> list[str]:
+    """The names of :func:`protocol_targets`' targets, in order, without shooting them."""
+    return species_representatives(library) + [f"random{i}" for i in range(randoms)]
+
+
 def protocol_targets(
     library: SeedLibrary, randoms: int = len(RANDOM_LIFTS)
 ) -> list[ProtocolTarget]:
@@ -127,12 +144,8 @@ def protocol_targets(
     random shapes (``randoms`` of them), with :data:`REMESHED` remeshed."""
     template = library.template
     out: list[ProtocolTarget] = []
-    seen: set[str] = set()
-    for key in library.keys:
+    for key in species_representatives(library):
         species = library.species.get(key, key)
-        if species in seen:
-            continue
-        seen.add(species)
         members = species_members(library, species) if library.species else (key,)
         out.append(
             ProtocolTarget(key, shot(template, library.momentum(key)), "species", members, species)
