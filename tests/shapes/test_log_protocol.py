@@ -134,16 +134,15 @@ def test_log_protocol_fits_every_target_within_the_bars(seeds_dir: Path) -> None
     assert max(distances.values()) <= WORST_GOAL, distances
 
 
-@pytest.mark.long
-def test_a_remeshed_scan_added_to_a_library_copy_is_blended_by_a_task(
-    seeds_dir: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
-) -> None:
-    natural = load_library("natural5000", [seeds_dir])
+def _add_and_blend(source: Path, partner: str, tmp_path: Path, monkeypatch) -> None:
+    """Copy the library at ``source``, add a subdivided random shape of ``partner``'s energy
+    by ``samara library add``, and run a tiny task that blends it with ``partner``."""
+    original = load_library(source)
     libs = tmp_path / "libs"
-    shutil.copytree(seeds_dir / "natural5000", libs / "mine")
-    energy = kinetic_energy(natural.template, natural.momentum("seed72"))
-    p = random_smooth_momentum(natural.template, 11, energy, lift=1.0)
-    scan = save_mesh(remesh(shot(natural.template, p), "subdivided"), tmp_path / "scan.obj")
+    shutil.copytree(source, libs / "mine")
+    energy = kinetic_energy(original.template, original.momentum(partner))
+    p = random_smooth_momentum(original.template, 11, energy, lift=1.0)
+    scan = save_mesh(remesh(shot(original.template, p), "subdivided"), tmp_path / "scan.obj")
     args = ["library", "add", str(scan), "--library", str(libs / "mine"), "--key", "scan1"]
     result = CliRunner().invoke(app, [*args, "--species", "Test scan", "--json"])
     assert result.exit_code == 0, result.output
@@ -156,7 +155,7 @@ def test_a_remeshed_scan_added_to_a_library_copy_is_blended_by_a_task(
     monkeypatch.setenv("SAMARA_DATA_DIR", str(tmp_path))
     task = tmp_path / "task.yaml"
     task.write_text(
-        "kind: spin\nlibrary: mine\nbases: [scan1, seed72]\nmode: barycentric\n"
+        f"kind: spin\nlibrary: mine\nbases: [scan1, {partner}]\nmode: barycentric\n"
         "simulation: {grid: 16, dx: 0.015, cells_per_unit: 1.0, steps: 40, record_every: 20}\n"
         "optimizer: {kind: random, iterations: 1, probes: 2}\n"
     )
@@ -164,3 +163,18 @@ def test_a_remeshed_scan_added_to_a_library_copy_is_blended_by_a_task(
     assert run.exit_code == 0, run.output
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
     assert summary["status"] == "done"
+
+
+def test_a_remeshed_scan_added_to_a_builtin_copy_is_blended_by_a_task(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from shared.shapes.library import BUILTIN_DIR
+
+    _add_and_blend(BUILTIN_DIR, "single_wing", tmp_path, monkeypatch)
+
+
+@pytest.mark.long
+def test_a_remeshed_scan_added_to_a_natural_copy_is_blended_by_a_task(
+    seeds_dir: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    _add_and_blend(seeds_dir / "natural5000", "seed72", tmp_path, monkeypatch)
