@@ -14,13 +14,16 @@ Given a library, the first stage starts from the nearest blend of its seeds
 (:func:`nearest_blend`) instead of zero momentum. With ``control_points`` the momentum lives
 on a farthest-point sample of the template's vertices and the others ride the geodesic
 without any, at O(N·M) a step instead of O(N²) (:func:`shared.shapes.shooting.exp_map_torch_carrying`);
-the answer, zero off the sample, is an ordinary (N, 3) momentum. :data:`FROM_LIBRARY` brings
-seed71 of the natural 5000-vertex library, withheld from it, to 0.80 % of the diagonal in
-43 s on 2 cores (the dense fit: 1.17 % in 224 s on the same machine).
+the answer, zero off the sample, is an ordinary (N, 3) momentum. :data:`UNSEEN`, the fit of
+``samara shape fit``, goes coarse to fine in the control points too (16 to 512, each
+sample part of the next), lets each stage run while its data term falls, and ends once the
+shape is within 0.3 % of the target; its protocol (:mod:`shared.shapes.log_protocol`)
+holds it to shapes far from every library blend.
 
 Every part is deterministic (the native kernels fix their summation order, the face
-measure's gradient adds in index order, L-BFGS-B runs a fixed schedule): the same inputs
-give the same momentum, bit for bit.
+measure's gradient adds in index order, clusters of faces sum in a fixed order, L-BFGS-B
+and the stopping rules see the same numbers): the same inputs give the same momentum, bit
+for bit.
 """
 
 from __future__ import annotations
