@@ -168,6 +168,7 @@ def add_to_library(
     """
     with command_errors():
         from cli.shape import fit_payload, run_fit
+        from shared.config import DEFAULT_NATURAL_LIBRARY
         from shared.shapes.library import add_seed, check_addable, load_library
         from shared.shapes.mesh_io import load_mesh
 
@@ -175,7 +176,9 @@ def add_to_library(
             raise InvalidInput(f"--max-distance must be a positive number, got {max_distance}")
         lib = load_library(library)
         # the refusals that need no fit come before it: a protected folder, a bad or taken key
-        check_addable(lib, key, species or key)
+        # the shared natural library (its folder of libraries) is never written to
+        shared_libraries = [DEFAULT_NATURAL_LIBRARY.parent]
+        check_addable(lib, key, species or key, shared_libraries)
         goal = load_mesh(scan)
         result, report = run_fit(lib.template, goal, dict(lib.momenta), 1e4, backend, str(scan))
         if png is not None:
@@ -190,5 +193,13 @@ def add_to_library(
                 f"from it, beyond --max-distance {100 * max_distance:.2f} %: not added "
                 "(--force adds it anyway)"
             )
-        add_seed(lib, key, result.momentum, species or key, result.relative_distance, str(scan))
+        add_seed(
+            lib,
+            key,
+            result.momentum,
+            species or key,
+            result.relative_distance,
+            str(scan),
+            shared_libraries,
+        )
         emit({**payload, "added": True, "species": species or key}, as_json)

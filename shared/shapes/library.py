@@ -239,21 +239,17 @@ close their fits came (mean surface distance over the scan's diagonal)."""
 FITS_HEADER = ("key", "relative_distance", "source")
 
 
-def _protected_folders() -> list[Path]:
-    """Libraries no command writes into: the shipped one and the shared natural ones."""
-    from shared.config import DEFAULT_NATURAL_LIBRARY
-
-    return [BUILTIN_DIR.resolve(), DEFAULT_NATURAL_LIBRARY.parent.resolve()]
-
-
-def check_addable(library: SeedLibrary, key: str, species: str) -> Path:
+def check_addable(
+    library: SeedLibrary, key: str, species: str, protected: Sequence[Path] = ()
+) -> Path:
     """The library's folder, if seed ``key`` of ``species`` may be added to it; else
-    LibraryError: the shipped or a shared library, a bad or taken key, a bad species."""
+    LibraryError: the shipped library or one under ``protected`` (the caller's shared
+    libraries), a bad or taken key, a bad species."""
     if library.path is None:
         raise LibraryError(f"library {library.name!r} has no folder to add to")
     folder = library.path.resolve()
-    for protected in _protected_folders():
-        if folder == protected or protected in folder.parents:
+    for kept in (d.resolve() for d in [BUILTIN_DIR, *protected]):
+        if folder == kept or kept in folder.parents:
             raise LibraryError(
                 f"{library.path}: the shipped and shared libraries are never written to; "
                 "copy the library to a folder of your own and add to that"
@@ -274,17 +270,18 @@ def add_seed(
     species: str,
     relative_distance: float,
     source: str,
+    protected: Sequence[Path] = (),
 ) -> Path:
     """Add seed ``key`` (momentum (N, 3) on the library's template) to the library's own
     folder: ``momenta.npz`` and ``species.csv`` rewritten, a row appended to ``fits.csv``.
 
-    Refuses (LibraryError) the shipped and shared libraries, a key already there, a bad
+    Refuses (LibraryError) the shipped library and those under ``protected``, a key already there, a bad
     key; everything is checked before anything is written, and each file is replaced whole
     (written beside it, then renamed), so a refusal or a crash loses nothing.
     """
     import os
 
-    folder = check_addable(library, key, species)
+    folder = check_addable(library, key, species, protected)
     checked = check_momentum(np.asarray(momentum), library.template.n_vertices, key)
     momenta = {**library.momenta, key: checked}
     rows = _species_rows(folder / SPECIES_FILE, library)
