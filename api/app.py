@@ -52,7 +52,8 @@ def create_app(
     """Build the app; the pieces not given are made from ``settings``."""
     settings = settings or Settings()
     store = store or Store.from_settings(settings)
-    catalog = catalog or LibraryCatalog(settings.library_dirs)
+    # by content through the store: what its jobs name, workers on other machines can fetch
+    catalog = catalog or LibraryCatalog.from_settings(settings, store)
     resolved = resolve_executor(
         executor or settings.executor,
         settings,
@@ -91,7 +92,7 @@ def create_app(
     app.state.services = services
     app.state.metrics = Metrics(store)
     install_error_handler(app)
-    _install_middleware(app, settings.max_body_bytes)
+    _install_middleware(app, settings.max_body_bytes, settings.limits.max_library_bytes)
     for router in (tasks.router, samples.router, catalog_routes.router, system.router):
         app.include_router(router, prefix=API_PREFIX, responses=ERROR_RESPONSES)
     app.include_router(system.health_router)
@@ -99,15 +100,20 @@ def create_app(
     return app
 
 
-def _install_middleware(app: FastAPI, max_body_bytes: int) -> None:
+def _install_middleware(app: FastAPI, max_body_bytes: int, max_library_bytes: int) -> None:
+    libraries = f"{API_PREFIX}/libraries/"
+
     @app.middleware("http")
     async def limit_and_measure(
         request: Request, call_next: Callable[[Request], Awaitable[Response]]
     ) -> Response:
+        # a library archive has its own limit (its route reads no further than it either)
+        upload = request.method == "PUT" and request.url.path.startswith(libraries)
+        limit = max_library_bytes if upload else max_body_bytes
         length = request.headers.get("content-length")
-        if length is not None and (not length.isdigit() or int(length) > max_body_bytes):
+        if length is not None and (not length.isdigit() or int(length) > limit):
             return JSONResponse(
-                {"detail": f"request body larger than {max_body_bytes} bytes"}, status_code=413
+                {"detail": f"request body larger than {limit} bytes"}, status_code=413
             )
         start = time.perf_counter()
         response = await call_next(request)

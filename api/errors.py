@@ -15,6 +15,7 @@ from shared.errors import (
     NotFound,
     SamaraError,
     SimulationDiverged,
+    TooLarge,
     Unauthorized,
 )
 
@@ -22,6 +23,7 @@ STATUS_OF: tuple[tuple[type[SamaraError], int], ...] = (
     (Unauthorized, 401),
     (NotFound, 404),
     (Conflict, 409),
+    (TooLarge, 413),
     (InvalidInput, 422),
     (SimulationDiverged, 422),
     (InfeasibleDesign, 422),

@@ -13,7 +13,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, model_validat
 from pydantic.functional_validators import ModelWrapValidatorHandler
 
 from shared.schemas import (
-    LibraryName,
+    LibraryRef,
     OneOffSimulation,
     ShapeWeights,
     TaskSpec,
@@ -185,7 +185,7 @@ class PreviewCreate(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
 
-    library: LibraryName = "builtin"
+    library: LibraryRef = "builtin"
     weights: ShapeWeights
 
 
@@ -198,11 +198,24 @@ class MeshPublic(BaseModel):
 
 
 class LibraryPublic(BaseModel):
-    """A seed library the service can build shapes from."""
+    """A seed library the service can build shapes from (``name``: its reference)."""
 
     name: str
+    label: str | None = Field(None, description="a library by content: the name it was pushed as")
     seeds: int
     keys: list[str]
+
+
+class LibraryRegistered(BaseModel):
+    """A library registered by content: the reference tasks name it by."""
+
+    library: str = Field(description="sha256:<digest>: what a task's `library` names")
+    digest: str
+    name: str
+    seeds: int
+    vertices: int
+    size: int = Field(description="bytes of the archive")
+    stored: bool = Field(description="stored now (false: it was registered already)")
 
 
 class WorkerPublic(BaseModel):

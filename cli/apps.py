@@ -11,7 +11,9 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
     add_completion=False,
 )
-library_app = typer.Typer(help="Seed libraries: list, import, build.", no_args_is_help=True)
+library_app = typer.Typer(
+    help="Seed libraries: list, import, build, add, push.", no_args_is_help=True
+)
 shape_app = typer.Typer(
     help="Shapes: shoot (Exp*), fit (Log*), check, outline.", no_args_is_help=True
 )

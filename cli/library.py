@@ -1,4 +1,4 @@
-"""``samara library list | import | build | add``."""
+"""``samara library list | import | build | add | push``."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import typer
 
 from cli.apps import library_app
 from cli.output import command_errors, emit, settings
-from shared.errors import InvalidInput
+from shared.errors import InvalidInput, NotFound
 
 
 def _describe(lib: Any, with_keys: bool) -> dict[str, Any]:
@@ -203,3 +203,41 @@ def add_to_library(
             shared_libraries,
         )
         emit({**payload, "added": True, "species": species or key}, as_json)
+
+PUSH_TIMEOUT_S = 300.0
+"""A push sends megabytes, and the server checks the library before it answers."""
+
+
+@library_app.command("push")
+def push_library(
+    folder: Path = typer.Argument(..., help="the library folder (template.ply, momenta.npz)"),
+    api: str = typer.Option(..., "--api", help="base URL of a samara server"),
+    token: str = typer.Option(..., "--token", envvar="SAMARA_TOKEN", help="API token"),
+    name: str | None = typer.Option(None, "--name", help="its label (default: the folder's name)"),
+    as_json: bool = typer.Option(False, "--json", help="print one JSON object"),
+) -> None:
+    """Register a library with a server by content; a task then names it by the printed
+    `library` (sha256:...), and the server's workers fetch it from there. A library the
+    server has already is not sent twice."""
+    with command_errors():
+        from cli.service import api_request
+        from shared.shapes.archive import digest_of, pack_library
+        from shared.shapes.library import load_library
+
+        library = load_library(folder)  # refused here, before anything is sent
+        archive = pack_library(folder)
+        digest = digest_of(archive)
+        label = name or folder.resolve().name
+        url = f"{api.rstrip('/')}/api/v1/libraries/{digest}"
+        try:
+            answer = api_request("GET", url, token)  # registered already: nothing to send
+        except NotFound:
+            answer = api_request(
+                "PUT", url, token, content=archive, params={"name": label}, timeout_s=PUSH_TIMEOUT_S
+            )
+        state = "stored" if answer["stored"] else "registered already"
+        human = (
+            f"{answer['library']} ({label}: {len(library.keys)} seeds, {len(archive)} bytes): "
+            f"{state}\nname it in a task as  library: {answer['library']}"
+        )
+        emit(answer, as_json, human=human)

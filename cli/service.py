@@ -11,7 +11,7 @@ import typer
 
 from cli.apps import app, bench_app, token_app
 from cli.output import command_errors, emit, progress, settings
-from shared.errors import ConfigurationError, InvalidInput, NotFound, Unauthorized
+from shared.errors import ConfigurationError, InvalidInput, NotFound, TooLarge, Unauthorized
 
 LOCAL_OWNER = "local"
 """Owner of the tasks ``samara run`` makes in the embedded store."""
@@ -168,12 +168,33 @@ def worker_command(
         run_pool(cfg, options, processes=n)
 
 
-def api_request(method: str, url: str, token: str | None, body: Any = None) -> Any:
+def api_request(
+    method: str,
+    url: str,
+    token: str | None,
+    body: Any = None,
+    *,
+    content: bytes | None = None,
+    params: dict[str, str] | None = None,
+    timeout_s: float = 30,
+) -> Any:
+    """The JSON answer of a samara server; its refusals as samara errors (``body``: JSON to
+    send, ``content``: raw bytes instead)."""
     import httpx
 
     headers = {"Authorization": f"Bearer {token}"} if token else {}
+    if content is not None:
+        headers["Content-Type"] = "application/x-tar"
     try:
-        response = httpx.request(method, url, json=body, headers=headers, timeout=30)
+        response = httpx.request(
+            method,
+            url,
+            json=body,
+            content=content,
+            params=params,
+            headers=headers,
+            timeout=timeout_s,
+        )
     except httpx.HTTPError as exc:
         raise ConfigurationError(f"cannot reach {url}: {exc}") from None
     if response.status_code >= 400:
@@ -186,6 +207,8 @@ def api_request(method: str, url: str, token: str | None, body: Any = None) -> A
             raise Unauthorized(message)
         if response.status_code == 404:
             raise NotFound(message)
+        if response.status_code == 413:
+            raise TooLarge(f"413: {message}")
         raise InvalidInput(f"{response.status_code}: {message}")
     return response.json()
 

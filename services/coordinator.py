@@ -242,7 +242,9 @@ class Coordinator:
     def _submit_batch(self, row: TaskRow, spec: TaskSpec, batch: list[Sample]) -> None:
         news = [
             samples.NewSample(
-                spec=sample_spec(row.id, spec, sample), owner=row.owner, key=sample.key
+                spec=sample_spec(row.id, spec, sample, row.library_ref),
+                owner=row.owner,
+                key=sample.key,
             )
             for sample in batch
         ]

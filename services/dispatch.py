@@ -17,8 +17,11 @@ def sample_id_for(task_id: str, key: str) -> str:
     return f"{task_id}-{key}"
 
 
-def sample_spec(task_id: str, spec: TaskSpec, sample: Sample) -> SampleSpec:
-    """The job payload of one optimiser sample (task defaults filled in)."""
+def sample_spec(
+    task_id: str, spec: TaskSpec, sample: Sample, library: str | None = None
+) -> SampleSpec:
+    """The job payload of one optimiser sample (task defaults filled in); ``library``: the
+    reference its job names (the task row's ``library_ref``; None: the spec's)."""
     from shared.tasks import loss_spec_for, simulation_for
 
     return SampleSpec(
@@ -26,7 +29,7 @@ def sample_spec(task_id: str, spec: TaskSpec, sample: Sample) -> SampleSpec:
         sample_id=sample_id_for(task_id, sample.key),
         iteration=sample.iteration,
         role=sample.role,
-        library=spec.library,
+        library=library or spec.library,
         weights=sample.weights,
         alpha=sample.alpha,
         simulation=simulation_for(spec),

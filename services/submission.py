@@ -41,15 +41,17 @@ def validate_task_spec(spec: TaskSpec, settings: Settings, catalog: Catalog) -> 
 def submit_task(
     store: Store, settings: Settings, catalog: Catalog, owner: str, spec: TaskSpec
 ) -> TaskRow:
-    """Check and store a task (status ``pending``); the coordinator picks it up."""
+    """Check and store a task (status ``pending``); the coordinator picks it up. Its samples
+    will name its library by content (``Catalog.content_ref``), never by a folder here."""
     validate_task_spec(spec, settings, catalog)
+    library_ref = catalog.content_ref(spec.library)
     with store.session() as s:
         if tasks.count_unfinished(s, owner) >= settings.limits.max_running_tasks:
             raise Conflict(
                 f"owner {owner} already has {settings.limits.max_running_tasks} unfinished "
                 "tasks (the per-owner limit)"
             )
-        return tasks.create_task(s, owner=owner, spec=spec)
+        return tasks.create_task(s, owner=owner, spec=spec, library_ref=library_ref)
 
 
 def submit_simulation(
@@ -70,7 +72,7 @@ def submit_simulation(
         sample_id=f"sim-{uuid.uuid4().hex}",
         task_id=None,
         role="oneoff",
-        library=request.library,
+        library=catalog.content_ref(request.library),
         weights=request.weights,
         alpha=request.alpha,
         simulation=request.simulation,

@@ -31,6 +31,9 @@ class Limits(BaseSettings):
     max_steps: int = Field(200_000, description="longest simulation in lattice steps")
     max_cost: float = Field(41**3 * 40_000 * 4, description="largest grid³ × steps of one job")
     max_vertices: int = Field(50_000, description="largest mesh a user may upload or shoot")
+    max_library_bytes: int = Field(
+        64 * 2**20, description="largest library archive a user may register (samara library push)"
+    )
     max_running_tasks: int = Field(8, description="running tasks per owner")
     max_iterations: int = Field(1000, description="optimiser iterations per task")
 

@@ -8,6 +8,7 @@ turns them into a message on stderr with exit status 2.
   - :class:`InvalidMesh`: a mesh file is malformed, not triangles, or fails a check.
   - :class:`LibraryError`: a seed library folder or archive is malformed.
   - :class:`UnknownKey`: a seed key, task kind, loss term or id that does not exist.
+  - :class:`TooLarge`: an upload past its size limit.
 - :class:`NotFound`: a stored resource (task, sample, token) does not exist or is not yours.
 - :class:`Unauthorized`: a missing or bad API token.
 - :class:`Conflict`: an operation that the resource's current state does not allow.
@@ -42,6 +43,10 @@ class UnknownKey(InvalidInput, KeyError):
 
     def __str__(self) -> str:  # KeyError would quote the message
         return str(self.args[0]) if self.args else ""
+
+
+class TooLarge(InvalidInput):
+    """An upload (a library archive, a request body) past its size limit."""
 
 
 class NotFound(SamaraError, LookupError):

@@ -155,6 +155,13 @@ name from a request can only select a library inside the search folders."""
 
 LibraryName = Annotated[str, Field(min_length=1, max_length=200, pattern=LIBRARY_NAME_PATTERN)]
 
+LIBRARY_REF_PATTERN = r"^(sha256:[0-9a-f]{64}|[A-Za-z0-9_][A-Za-z0-9_.\-]{0,199})$"
+"""A library reference: a name (:data:`LIBRARY_NAME_PATTERN`), or ``sha256:`` and the
+digest of a library registered by content (``samara library push``;
+``shared.shapes.archive``)."""
+
+LibraryRef = Annotated[str, Field(min_length=1, max_length=200, pattern=LIBRARY_REF_PATTERN)]
+
 DISPLAY_NAME_PATTERN = r"^[^\x00-\x1f\x7f]+$"
 """A label shown to people: any text but control characters (Postgres refuses NUL in text)."""
 
@@ -362,7 +369,7 @@ class TaskSpec(Contract):
 
     name: str = Field("task", min_length=1, max_length=200, pattern=DISPLAY_NAME_PATTERN)
     kind: TaskKind
-    library: LibraryName = "builtin"
+    library: LibraryRef = "builtin"
     bases: list[str] = Field(min_length=1, max_length=64)
     mode: WeightMode = WeightMode.barycentric
     weight_sum_max: WeightSumCap = Field(
@@ -440,7 +447,9 @@ class SampleSpec(Contract):
     sample_id: str
     iteration: int = Field(0, ge=0)
     role: SampleRole = "probe"
-    library: str = "builtin"
+    library: str = Field(
+        "builtin", description="builtin, or sha256:<digest> of a library registered by content"
+    )
     weights: ShapeWeights
     alpha: InitialCondition
     simulation: SimulationSpec
@@ -451,7 +460,7 @@ class SampleSpec(Contract):
 class OneOffSimulation(Contract):
     """One flight of one shape, outside any task: what a one-off simulation asks for."""
 
-    library: LibraryName = "builtin"
+    library: LibraryRef = "builtin"
     weights: ShapeWeights
     alpha: InitialCondition = InitialCondition()
     simulation: SimulationSpec = Field(default_factory=SimulationSpec)

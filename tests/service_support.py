@@ -216,6 +216,14 @@ class StubCatalog:
 
         raise ConfigurationError("the stub catalog has no shapes")
 
+    def content_ref(self, ref: str) -> str:
+        return ref
+
+    def register(self, archive: bytes, **_: Any) -> dict[str, Any]:
+        from shared.errors import ConfigurationError
+
+        raise ConfigurationError("the stub catalog registers no libraries")
+
 
 def task_body(**overrides: Any) -> dict[str, Any]:
     """A small TaskSpec as JSON over the stub catalog's seeds."""

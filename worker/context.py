@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, cast
 
 from shared.config import Settings
-from shared.errors import ConfigurationError, SamaraError
+from shared.errors import ConfigurationError, LibraryError, SamaraError
 from shared.store import Store, samples, workers
 
 if TYPE_CHECKING:
@@ -70,6 +70,36 @@ class WorkerContext:
                 self.libraries[BUILTIN_NAME] = load_library(BUILTIN_NAME)
             except SamaraError as exc:
                 log.warning("built-in library not loaded at start: %s", exc)
+
+    def library(self, ref: str) -> Any:
+        """The library a job names, kept warm by reference: ``builtin`` or a name from
+        ``Settings.library_dirs``; ``sha256:<digest>`` from this machine's cache
+        (``<data_dir>/libraries/<digest>``), fetched from the store and checked against the
+        digest on a miss (``shared.shapes.library_cache``)."""
+        if ref not in self.libraries:
+            from shared.shapes.archive import is_content_ref, parse_content_ref
+
+            if is_content_ref(ref):
+                from shared.shapes.library_cache import CACHE_FOLDER
+                from shared.store.libraries import cache_from_store
+
+                digest = parse_content_ref(ref)
+                if digest is None:
+                    raise LibraryError(f"library {ref!r}: sha256: and 64 lower-case hex digits")
+                cache = cache_from_store(
+                    self.store,
+                    self.settings.data_dir / CACHE_FOLDER,
+                    self.settings.limits.max_library_bytes,
+                )
+                self.libraries[ref] = cache.load(digest)
+            else:
+                from shared.shapes.library import load_library
+
+                # Job payloads come from the network: library names only, never paths.
+                self.libraries[ref] = load_library(
+                    ref, self.settings.library_dirs, allow_paths=False
+                )
+        return self.libraries[ref]
 
     def _limit_threads(self) -> None:
         from shared.threads import limit_torch_threads

@@ -62,15 +62,11 @@ def with_retries(write: Callable[[], T], what: str) -> T:
 
 def simulate_sample(spec: SampleSpec, ctx: WorkerContext) -> SampleResult:
     """Shoot, simulate and score the sample (``shared.tasks.evaluate.evaluate_sample``) on
-    the worker's threads and kernels."""
+    the worker's threads and kernels, its library from the worker's own (``ctx.library``)."""
     from shared.tasks.evaluate import evaluate_sample
 
     return evaluate_sample(
-        spec,
-        libraries=ctx.libraries,
-        shape_cache=ctx.shape_cache,
-        search_dirs=ctx.settings.library_dirs,
-        options=ctx.run_options(),
+        spec, libraries=ctx.library, shape_cache=ctx.shape_cache, options=ctx.run_options()
     )
 
 

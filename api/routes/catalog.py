@@ -1,12 +1,18 @@
-"""Seed libraries, shape previews and one-off simulation jobs."""
+"""Seed libraries (listed, registered by content, fetched), shape previews and one-off
+simulation jobs."""
 
 from __future__ import annotations
 
-from fastapi import APIRouter, status
+from typing import Annotated
+
+from fastapi import APIRouter, Path, Query, Request, status
+from fastapi.concurrency import run_in_threadpool
+from fastapi.responses import JSONResponse, Response
 
 from api.deps import OwnerDep, ServicesDep
 from api.schemas import (
     LibraryPublic,
+    LibraryRegistered,
     MeshPublic,
     PreviewCreate,
     SimulationCreate,
@@ -14,8 +20,8 @@ from api.schemas import (
     TrajectoryPublic,
 )
 from services.submission import submit_simulation
-from shared.errors import NotFound
-from shared.store import samples
+from shared.errors import NotFound, TooLarge
+from shared.store import libraries, samples
 
 router = APIRouter(tags=["shapes"])
 
@@ -24,6 +30,86 @@ router = APIRouter(tags=["shapes"])
 def list_libraries(services: ServicesDep) -> list[LibraryPublic]:
     """The seed libraries shapes can be built from."""
     return [LibraryPublic.model_validate(d) for d in services.catalog.describe()]
+
+
+Digest = Annotated[str, Path(pattern=r"^[0-9a-f]{64}$", description="SHA-256, lower-case hex")]
+
+LIBRARY_ARCHIVE_TYPE = "application/x-tar"
+
+
+async def read_capped(request: Request, limit: int) -> bytes:
+    """The request body, refused (TooLarge) as soon as it passes ``limit`` bytes: a body
+    sent without a length is not read past the limit either."""
+    chunks, size = [], 0
+    async for chunk in request.stream():
+        size += len(chunk)
+        if size > limit:
+            raise TooLarge(f"library archive larger than {limit} bytes (the limit)")
+        chunks.append(chunk)
+    return b"".join(chunks)
+
+
+@router.put(
+    "/libraries/{digest}",
+    response_model=LibraryRegistered,
+    status_code=status.HTTP_201_CREATED,
+    responses={200: {"model": LibraryRegistered, "description": "registered already"}},
+    openapi_extra={
+        "requestBody": {
+            "required": True,
+            "content": {LIBRARY_ARCHIVE_TYPE: {"schema": {"type": "string", "format": "binary"}}},
+        }
+    },
+)
+async def register_library(
+    digest: Digest,
+    request: Request,
+    services: ServicesDep,
+    owner: OwnerDep,
+    name: Annotated[str, Query(min_length=1, max_length=200, pattern=r"^[^\x00-\x1f\x7f]+$")],
+) -> Response:
+    """Register a library archive (``samara library push``) under its SHA-256: 201 when
+    stored now, 200 when it was registered already (stored once). Refused: an archive past
+    the size limit (413), one whose hash is not ``digest`` or that is no library (422)."""
+    data = await read_capped(request, services.settings.limits.max_library_bytes)
+    info = await run_in_threadpool(
+        services.catalog.register, data, name=name, owner=owner, expected=digest
+    )
+    body = LibraryRegistered.model_validate(info)
+    code = status.HTTP_201_CREATED if body.stored else status.HTTP_200_OK
+    return JSONResponse(body.model_dump(), status_code=code)
+
+
+@router.get("/libraries/{digest}", response_model=LibraryRegistered)
+def library_registered(digest: Digest, services: ServicesDep, owner: OwnerDep) -> LibraryRegistered:
+    """A registered library's reference and size (404: not registered)."""
+    from shared.shapes.archive import content_ref
+
+    with services.store.reader() as s:
+        row = libraries.library_info(s, digest)
+    if row is None:
+        raise NotFound(f"library sha256:{digest} is not registered")
+    return LibraryRegistered(
+        library=content_ref(digest),
+        digest=digest,
+        name=row.name,
+        seeds=row.seeds,
+        vertices=row.vertices,
+        size=row.size,
+        stored=False,
+    )
+
+
+@router.get(
+    "/libraries/{digest}/archive",
+    response_class=Response,
+    responses={200: {"content": {LIBRARY_ARCHIVE_TYPE: {}}}},
+)
+def library_archive(digest: Digest, services: ServicesDep, owner: OwnerDep) -> Response:
+    """The archive of a registered library (its SHA-256 is ``digest``)."""
+    with services.store.reader() as s:
+        data = libraries.get_archive(s, digest)
+    return Response(data, media_type=LIBRARY_ARCHIVE_TYPE)
 
 
 @router.post("/shapes/preview", response_model=MeshPublic)

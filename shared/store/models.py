@@ -1,4 +1,4 @@
-"""The tables of the store: tasks, samples, optimiser states, API tokens, workers.
+"""The tables of the store: tasks, samples, optimiser states, API tokens, workers, libraries.
 
 Times are Unix seconds (float) in every table: leases and deadlines are compared
 arithmetically on SQLite and Postgres alike, with no time-zone conversions in between.
@@ -9,7 +9,17 @@ from __future__ import annotations
 
 from typing import Any
 
-from sqlalchemy import JSON, Boolean, Float, ForeignKey, Index, Integer, String, Text
+from sqlalchemy import (
+    JSON,
+    Boolean,
+    Float,
+    ForeignKey,
+    Index,
+    Integer,
+    LargeBinary,
+    String,
+    Text,
+)
 from sqlalchemy.dialects.postgresql import JSONB
 from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column
 
@@ -47,6 +57,9 @@ class TaskRow(Base):
     best_weights: Mapped[dict[str, Any] | None] = mapped_column(JsonColumn, nullable=True)
     best_sample_id: Mapped[str | None] = mapped_column(String(ID_LENGTH), nullable=True)
     error: Mapped[str | None] = mapped_column(Text, nullable=True)
+    library_ref: Mapped[str | None] = mapped_column(String(80), nullable=True)
+    """The library its samples name: ``builtin`` or ``sha256:<digest>`` of a stored archive,
+    resolved at submission from the spec's ``library`` (None: the spec's, as written)."""
     created_at: Mapped[float] = mapped_column(Float)
     updated_at: Mapped[float] = mapped_column(Float)
     started_at: Mapped[float | None] = mapped_column(Float, nullable=True)
@@ -138,3 +151,20 @@ class WorkerRow(Base):
     jobs_done: Mapped[int] = mapped_column(Integer, default=0)
     started_at: Mapped[float] = mapped_column(Float)
     last_seen: Mapped[float] = mapped_column(Float)
+
+
+class LibraryRow(Base):
+    """A seed library registered by content: its canonical archive, stored once."""
+
+    __tablename__ = "libraries"
+
+    digest: Mapped[str] = mapped_column(String(64), primary_key=True)
+    """SHA-256 of ``archive`` (``shared.shapes.archive``), lower-case hex."""
+    name: Mapped[str] = mapped_column(String(200))
+    """The name it was registered under (a label: references use the digest)."""
+    seeds: Mapped[int] = mapped_column(Integer)
+    vertices: Mapped[int] = mapped_column(Integer)
+    size: Mapped[int] = mapped_column(Integer)
+    archive: Mapped[bytes] = mapped_column(LargeBinary)
+    owner: Mapped[str] = mapped_column(String(200))
+    created_at: Mapped[float] = mapped_column(Float)

@@ -35,9 +35,15 @@ def new_task_id() -> str:
 
 
 def create_task(
-    session: Session, *, owner: str, spec: TaskSpec, now: float | None = None
+    session: Session,
+    *,
+    owner: str,
+    spec: TaskSpec,
+    library_ref: str | None = None,
+    now: float | None = None,
 ) -> TaskRow:
-    """Add a task in status ``pending``."""
+    """Add a task in status ``pending``; ``library_ref``: the library its samples name, as
+    resolved at submission (None: the spec's ``library`` as written)."""
     now = time.time() if now is None else now
     row = TaskRow(
         id=new_task_id(),
@@ -49,6 +55,7 @@ def create_task(
         iteration=0,
         iterations=spec.optimizer.iterations,
         failures=0,
+        library_ref=library_ref,
         created_at=now,
         updated_at=now,
     )
