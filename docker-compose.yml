@@ -3,6 +3,13 @@
 # per core it may use (`samara worker --processes N` to say otherwise), each job on one thread,
 # so give each container its own cores (`cpuset`) before scaling it on one host;
 # `samara token create` runs in the api container.
+#
+# The API and the workers share no volume, as on separate machines: a worker starts with an
+# empty data dir and no library folder, and fetches each library a job names by its content
+# hash from the store, checks it and caches it in its own /data (docs/service.md, "A pool
+# over several machines"). Libraries reach the coordinator by `samara library push DIR --api
+# http://localhost:8000 --token T`, or as folders in its own volume `api-libraries`
+# (/libraries), which tasks may name.
 name: samara
 
 x-samara-env: &samara-env
@@ -41,11 +48,14 @@ services:
     build: .
     image: samara:latest
     command: ["samara", "serve", "--host", "0.0.0.0", "--port", "8000"]
-    environment: *samara-env
+    environment:
+      <<: *samara-env
+      SAMARA_LIBRARY_DIRS: '["/libraries"]'
     ports:
       - "8000:8000"
     volumes:
-      - samara-data:/data
+      - api-data:/data
+      - api-libraries:/libraries
     depends_on:
       redis:
         condition: service_healthy
@@ -62,9 +72,11 @@ services:
   worker:
     image: samara:latest
     command: ["samara", "worker", "--queues", "cpu", "--arch", "cpu"]
-    environment: *samara-env
-    volumes:
-      - samara-data:/data
+    environment:
+      <<: *samara-env
+      SAMARA_LIBRARY_DIRS: "[]"
+    # no volumes: /data is the container's own (the image's anonymous volume), its library
+    # cache filled from the store
     depends_on:
       api:
         condition: service_healthy
@@ -81,4 +93,5 @@ services:
 
 volumes:
   pgdata:
-  samara-data:
+  api-data:
+  api-libraries:

@@ -128,6 +128,8 @@ def process_sample(ctx: WorkerContext, sample_id: str, evaluate: Evaluator) -> d
             return samples.write_result(s, result)
 
     written = with_retries(write, f"result of {spec.sample_id}")
+    if not written:
+        log.info("sample %s: result refused, the sample was scored already", spec.sample_id)
     ctx.end(counted=True)
     return {
         "sample_id": spec.sample_id,

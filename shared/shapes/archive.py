@@ -87,30 +87,32 @@ def unpack_library(data: bytes, folder: Path, max_bytes: int) -> None:
     """
     if len(data) > max_bytes:
         raise LibraryError(f"library archive of {len(data)} bytes exceeds the limit {max_bytes}")
+    folder.mkdir(parents=True, exist_ok=True)
     try:
-        tar = tarfile.open(fileobj=io.BytesIO(data), mode="r:")
+        with tarfile.open(fileobj=io.BytesIO(data), mode="r:") as tar:
+            seen = _extract(tar, folder)
     except tarfile.TarError as exc:
         raise LibraryError(f"not a library archive (an uncompressed tar): {exc}") from None
-    seen: set[str] = set()
-    folder.mkdir(parents=True, exist_ok=True)
-    with tar:
-        try:
-            for info in tar:
-                if info.name not in MEMBERS:
-                    raise LibraryError(
-                        f"library archive: unexpected member {info.name!r} "
-                        f"(a library holds {', '.join(MEMBERS)})"
-                    )
-                if not info.isreg():
-                    raise LibraryError(f"library archive: {info.name} is not a regular file")
-                if info.name in seen:
-                    raise LibraryError(f"library archive: {info.name} appears more than once")
-                seen.add(info.name)
-                source = tar.extractfile(info)
-                assert source is not None  # a regular file
-                (folder / info.name).write_bytes(source.read())
-        except tarfile.TarError as exc:
-            raise LibraryError(f"library archive is damaged: {exc}") from None
     missing = sorted(REQUIRED - seen)
     if missing:
         raise LibraryError(f"library archive lacks {', '.join(missing)}")
+
+
+def _extract(tar: tarfile.TarFile, folder: Path) -> set[str]:
+    """Write the members of ``tar`` into ``folder``, each checked; the names written."""
+    seen: set[str] = set()
+    for info in tar:
+        if info.name not in MEMBERS:
+            raise LibraryError(
+                f"library archive: unexpected member {info.name!r} "
+                f"(a library holds {', '.join(MEMBERS)})"
+            )
+        if not info.isreg():
+            raise LibraryError(f"library archive: {info.name} is not a regular file")
+        if info.name in seen:
+            raise LibraryError(f"library archive: {info.name} appears more than once")
+        seen.add(info.name)
+        source = tar.extractfile(info)
+        assert source is not None  # a regular file
+        (folder / info.name).write_bytes(source.read())
+    return seen

@@ -26,6 +26,20 @@ SQLITE_BUSY_TIMEOUT_S = 30.0
 
 _BEGIN_OPTION = "samara_sqlite_begin"
 
+POSTGRES_CONNECT_ARGS: dict[str, Any] = {
+    "connect_timeout": 10,
+    "keepalives": 1,
+    "keepalives_idle": 10,
+    "keepalives_interval": 5,
+    "keepalives_count": 3,
+    "tcp_user_timeout": 20_000,
+}
+"""libpq settings of every Postgres connection. A worker on another machine whose link to
+the database goes away would otherwise wait in a query for the kernel's retransmission
+timeout (about 15 minutes) before its heartbeat or result write heard of it; with these it
+hears within about 20 s (unanswered data, ``tcp_user_timeout`` in ms) or 25 s (an idle
+connection's keepalives), and tries again on a fresh connection."""
+
 
 def _sqlite_engine(url: str) -> Engine:
     parsed = make_url(url)
@@ -59,7 +73,13 @@ def make_engine(url: str) -> Engine:
         raise ConfigurationError(f"database URL is not valid: {exc}") from None
     if backend == "sqlite":
         return _sqlite_engine(url)
-    return create_engine(url, pool_pre_ping=True, pool_size=5, max_overflow=10)
+    return create_engine(
+        url,
+        pool_pre_ping=True,
+        pool_size=5,
+        max_overflow=10,
+        connect_args=POSTGRES_CONNECT_ARGS if backend == "postgresql" else {},
+    )
 
 
 class Store:

@@ -66,9 +66,7 @@ def put_library(
 def library_info(session: Session, digest: str) -> LibraryRow | None:
     """The row of ``digest`` without its archive (None: not registered)."""
     return session.scalars(
-        select(LibraryRow)
-        .options(_WITHOUT_ARCHIVE)
-        .where(LibraryRow.digest == digest)
+        select(LibraryRow).options(_WITHOUT_ARCHIVE).where(LibraryRow.digest == digest)
     ).one_or_none()
 
 
@@ -83,9 +81,7 @@ def get_archive(session: Session, digest: str) -> bytes:
 def list_libraries(session: Session) -> list[LibraryRow]:
     """Every registered library (without archives), oldest first."""
     rows = session.scalars(
-        select(LibraryRow)
-        .options(_WITHOUT_ARCHIVE)
-        .order_by(LibraryRow.created_at)
+        select(LibraryRow).options(_WITHOUT_ARCHIVE).order_by(LibraryRow.created_at)
     )
     return list(rows)
 

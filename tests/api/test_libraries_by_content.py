@@ -61,7 +61,9 @@ def test_a_folder_packs_to_the_same_bytes_every_time(tmp_path: Path) -> None:
         (_tar({"template.ply": b"x", "template.ply ": b"x"}), "unexpected member"),
     ],
 )
-def test_an_archive_that_is_no_library_is_refused(data: bytes, message: str, tmp_path: Path) -> None:
+def test_an_archive_that_is_no_library_is_refused(
+    data: bytes, message: str, tmp_path: Path
+) -> None:
     with pytest.raises(LibraryError, match=message):
         unpack_library(data, tmp_path / "out", max_bytes=10**6)
 
