@@ -184,7 +184,7 @@ def api_request(
 
     headers = {"Authorization": f"Bearer {token}"} if token else {}
     if content is not None:
-        headers["Content-Type"] = "application/x-tar"
+        headers["Content-Type"] = "application/octet-stream"
     try:
         response = httpx.request(
             method,

@@ -35,6 +35,10 @@ def list_libraries(services: ServicesDep) -> list[LibraryPublic]:
 Digest = Annotated[str, Path(pattern=r"^[0-9a-f]{64}$", description="SHA-256, lower-case hex")]
 
 LIBRARY_ARCHIVE_TYPE = "application/x-tar"
+"""The media type of a library archive sent back."""
+
+UPLOAD_TYPE = "application/octet-stream"
+"""The media type of a library archive uploaded (its bytes, whatever a client calls them)."""
 
 
 async def read_capped(request: Request, limit: int) -> bytes:
@@ -57,7 +61,7 @@ async def read_capped(request: Request, limit: int) -> bytes:
     openapi_extra={
         "requestBody": {
             "required": True,
-            "content": {LIBRARY_ARCHIVE_TYPE: {"schema": {"type": "string", "format": "binary"}}},
+            "content": {UPLOAD_TYPE: {"schema": {"type": "string", "format": "binary"}}},
         }
     },
 )

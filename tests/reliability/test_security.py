@@ -96,7 +96,9 @@ def test_owners_are_isolated_both_ways(
     for me, other, headers in (("ana", "bob", ana), ("bob", "ana", bob)):
         their_task, their_sim = mine[other]
         for method, template in _routes(client):
-            if "x1" not in template:
+            # a library by content is the pool's, not an owner's: its digest names the same
+            # bytes for every token (tests/api/test_libraries_by_content.py)
+            if "x1" not in template or template.startswith(f"{API}/libraries/"):
                 continue
             path = template.replace("x1", their_sim if "/simulations/" in template else their_task)
             answer = client.request(method, path, headers=headers, json={})
