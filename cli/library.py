@@ -204,6 +204,7 @@ def add_to_library(
         )
         emit({**payload, "added": True, "species": species or key}, as_json)
 
+
 PUSH_TIMEOUT_S = 300.0
 """A push sends megabytes, and the server checks the library before it answers."""
 
