@@ -23,7 +23,8 @@ def _loss_formula(terms: Sequence[LossTerm]) -> str:
 def list_tasks(
     as_json: bool = typer.Option(False, "--json", help="print one JSON object"),
 ) -> None:
-    """The task kinds (their flight length and loss) and the terms a custom loss can weigh."""
+    """The task kinds (their flight length, the paper's loss and its steady form) and the
+    terms a custom loss can weigh."""
     with command_errors():
         from shared.tasks import TASKS, TERMS
 
@@ -33,15 +34,24 @@ def list_tasks(
                 "description": task.description,
                 "steps": task.steps,
                 "loss": [t.model_dump() for t in task.fixed_terms],
+                "steady_loss": [t.model_dump() for t in task.steady_terms],
             }
             for task in TASKS.values()
         ]
         terms = [{"name": t.name, "unit": t.unit, "doc": t.doc} for t in TERMS.values()]
         width = max(len(t["name"]) for t in terms)
         human = "\n".join(
-            ["task kinds (loss = Σ coefficient·term, lower is better):"]
+            [
+                "task kinds (loss = Σ coefficient·term, lower is better; the paper's instant "
+                "loss, then its steady form, `loss_form: steady`):"
+            ]
             + [
                 f"  {task.kind:<10} {task.steps:>6} steps  {_loss_formula(task.fixed_terms)}"
+                + (
+                    f"\n  {'':<10} {'steady':>12}  {_loss_formula(task.steady_terms)}"
+                    if task.steady_terms
+                    else ""
+                )
                 for task in TASKS.values()
             ]
             + ["loss terms (a custom task file's `loss_terms`):"]

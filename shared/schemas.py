@@ -357,11 +357,18 @@ class LossTerm(Contract):
     coefficient: Finite = 1.0
 
 
+LossForm = Literal["instant", "steady"]
+"""Which loss of a paper task: ``instant``, the paper's (read at one instant of the flight,
+e.g. |ω_z| at the end), or ``steady``, its average over the flight's tail (the mean |ω_z|
+over the last 30 %), which one instant of a wobble does not swing."""
+
+
 class LossSpec(Contract):
     """Which loss a sample's trajectory is scored with."""
 
     kind: TaskKind
     terms: list[LossTerm] = Field(default_factory=list, max_length=32)
+    form: LossForm = "instant"
 
 
 class TaskSpec(Contract):
@@ -380,6 +387,9 @@ class TaskSpec(Contract):
     alpha: AlphaDistribution | None = Field(None, description="None: the task kind's default")
     simulation: SimulationSpec | None = Field(None, description="None: the task kind's default")
     loss_terms: list[LossTerm] = Field(default_factory=list, max_length=32)
+    loss_form: LossForm = Field(
+        "instant", description="a paper task's loss: the paper's instant one or its steady form"
+    )
     optimizer: OptimizerSpec = Field(default_factory=OptimizerSpec)
     max_failures: int = Field(20, ge=0, description="failed samples tolerated before failing")
 
@@ -404,6 +414,10 @@ class TaskSpec(Contract):
             raise ValueError("a custom task needs at least one loss term")
         if self.kind != "custom" and self.loss_terms:
             raise ValueError("loss_terms are only allowed for kind 'custom'")
+        if self.kind == "custom" and self.loss_form != "instant":
+            raise ValueError(
+                "loss_form applies to the paper's tasks; a custom task weighs its own terms"
+            )
         if self.simulation is not None and self.simulation.vein_fraction > 0:
             # shape-space seeds are shot from momenta and name no vein vertices
             raise ValueError("simulation.vein_fraction must be 0: shape-space seeds have no vein")

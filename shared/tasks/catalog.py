@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 from shared.errors import InvalidInput
 from shared.registry import lookup
-from shared.schemas import AlphaDistribution, LossTerm, SimulationSpec, TaskKind
+from shared.schemas import AlphaDistribution, LossForm, LossTerm, SimulationSpec, TaskKind
 from shared.sim.trajectory import Trajectory
 from shared.sim.units import LatticeUnits
 from shared.tasks.sampling import fixed_box, symmetric_box
@@ -74,7 +74,11 @@ class DesignTask:
     alpha_in_units: Callable[[SimulationSpec], AlphaDistribution]
     """p(α) under a simulation's units (the boomerang's spin is given in lattice units)."""
     fixed_terms: tuple[LossTerm, ...] = field(default=())
-    """The loss of a paper task; empty for ``custom``, whose terms come from the spec."""
+    """The loss of a paper task as the paper defines it (its ``instant`` form); empty for
+    ``custom``, whose terms come from the spec."""
+    steady_terms: tuple[LossTerm, ...] = field(default=())
+    """The same loss averaged over the flight's tail (its ``steady`` form), where the
+    paper's reads an instant; empty for ``custom``."""
 
     @property
     def default_simulation(self) -> SimulationSpec:
@@ -90,22 +94,29 @@ class DesignTask:
         """p(α) for a flight simulated with ``simulation``'s units."""
         return self.alpha_in_units(simulation)
 
-    def terms(self, terms: Sequence[LossTerm] = ()) -> tuple[LossTerm, ...]:
-        """The loss terms in force: the fixed ones, or the given ones for ``custom``."""
+    def terms(
+        self, terms: Sequence[LossTerm] = (), form: LossForm = "instant"
+    ) -> tuple[LossTerm, ...]:
+        """The loss terms in force: the fixed ones of ``form``, or the given ones for
+        ``custom`` (whose only form is its terms: ``instant``)."""
         if self.fixed_terms:
             if terms:
                 raise InvalidInput(
                     f"loss terms are only accepted by the custom task, not {self.kind!r}"
                 )
-            return self.fixed_terms
+            return self.steady_terms if form == "steady" else self.fixed_terms
+        if form != "instant":
+            raise InvalidInput("a custom task has no steady form: it weighs its own terms")
         if not terms:
             raise InvalidInput("a custom task needs at least one loss term")
         check_terms(terms)
         return tuple(terms)
 
-    def loss(self, trajectory: Trajectory, terms: Sequence[LossTerm] = ()) -> float:
+    def loss(
+        self, trajectory: Trajectory, terms: Sequence[LossTerm] = (), form: LossForm = "instant"
+    ) -> float:
         """The loss of one flight (lower is better); NaN if the flight holds NaN."""
-        return weighted_sum(trajectory, self.terms(terms))
+        return weighted_sum(trajectory, self.terms(terms, form))
 
     def metrics(self, trajectory: Trajectory) -> dict[str, float]:
         """Every term of the vocabulary, for reports and dashboards."""
@@ -123,6 +134,7 @@ TASKS: dict[str, DesignTask] = {
         SHORT_FLIGHT_STEPS,
         _release_alpha,
         _terms(("final_z", -1.0)),
+        _terms(("tail_descent_speed", 1.0)),
     ),
     "spin": DesignTask(
         "spin",
@@ -130,6 +142,7 @@ TASKS: dict[str, DesignTask] = {
         SHORT_FLIGHT_STEPS,
         _release_alpha,
         _terms(("abs_final_omega_z", -1.0)),
+        _terms(("tail_abs_omega_z", -1.0)),
     ),
     "distance": DesignTask(
         "distance",
@@ -137,6 +150,7 @@ TASKS: dict[str, DesignTask] = {
         LONG_FLIGHT_STEPS,
         _throw_alpha,
         _terms(("final_x", -1.0), ("final_z", -1.0), ("abs_final_y", 1.0)),
+        _terms(("tail_x", -1.0), ("tail_z", -1.0), ("tail_abs_y", 1.0)),
     ),
     "boomerang": DesignTask(
         "boomerang",
@@ -145,6 +159,7 @@ TASKS: dict[str, DesignTask] = {
         BOOMERANG_STEPS,
         _boomerang_alpha,
         _terms(("axis_distance_second_half", 1.0)),
+        _terms(("axis_distance_tail_change", 1.0)),
     ),
     "custom": DesignTask(
         "custom",

@@ -132,7 +132,7 @@ def evaluate_sample(
         return SampleResult(sample_id=spec.sample_id, status=status, timings=timings, **fields)
 
     try:
-        task.terms(spec.loss.terms)
+        task.terms(spec.loss.terms, spec.loss.form)
         library = _library(spec.library, libraries, search_dirs)
         mark = lap("library", started)
         if spec.design is None:
@@ -153,7 +153,7 @@ def evaluate_sample(
         )
     except SamaraError as exc:
         return outcome("failed", error=f"{type(exc).__name__}: {exc}")
-    loss = task.loss(trajectory, spec.loss.terms)
+    loss = task.loss(trajectory, spec.loss.terms, spec.loss.form)
     metrics = _finite_metrics({**trajectory.diagnostics, **task.metrics(trajectory)})
     summary = summarise(trajectory)
     lap("loss", mark)

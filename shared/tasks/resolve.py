@@ -23,7 +23,7 @@ def alpha_for(spec: TaskSpec) -> AlphaDistribution:
 
 def loss_spec_for(spec: TaskSpec) -> LossSpec:
     """The loss every sample of the task is scored with."""
-    return LossSpec(kind=spec.kind, terms=list(spec.loss_terms))
+    return LossSpec(kind=spec.kind, terms=list(spec.loss_terms), form=spec.loss_form)
 
 
 def check_task_spec(spec: TaskSpec) -> None:
@@ -33,6 +33,6 @@ def check_task_spec(spec: TaskSpec) -> None:
     Raises :class:`~shared.errors.UnknownKey` for an unknown kind, term or mass model and
     :class:`~shared.errors.InvalidInput` for terms on a task that fixes its own loss.
     """
-    get_task(spec.kind).terms(spec.loss_terms)
+    get_task(spec.kind).terms(spec.loss_terms, spec.loss_form)
     if spec.simulation is not None:
         get_mass_model(spec.simulation.mass_model)

@@ -56,6 +56,38 @@ def _axis_distance_second_half(tr: Trajectory) -> float:
     return float(np.hypot(tr.position[-1, 0], tr.position[-1, 1]) - np.hypot(x, y))
 
 
+def _tail_mean(tr: Trajectory, values: np.ndarray) -> float:
+    """Mean of ``values`` (n,) over the samples of the flight's tail (:meth:`Trajectory.tail`)."""
+    return float(values[tr.tail()].mean())
+
+
+def _tail_descent_speed(tr: Trajectory) -> float:
+    # height lost over the tail's duration: the time average of −v_z there, read off the
+    # positions (exact for any sampling), not off the velocities at the samples
+    tail = tr.tail()
+    t, z = tr.t[tail], tr.position[tail, 2]
+    duration = float(t[-1] - t[0])
+    if duration <= 0:
+        return float(-tr.velocity[-1, 2])
+    return float((z[0] - z[-1]) / duration)
+
+
+HALFWAY_WINDOW = (0.5 - TAIL_FRACTION, 0.5)
+"""Share of the flight, from its start, that the steady boomerang loss averages over before
+halfway: as long as the tail, and centred half a flight before it, as the paper's two
+instants (halfway and the end) are half a flight apart."""
+
+
+def _axis_distance_tail_change(tr: Trajectory) -> float:
+    d = np.hypot(tr.position[:, 0], tr.position[:, 1])
+    t0, duration = float(tr.t[0]), float(tr.t[-1] - tr.t[0])
+    lo, hi = (t0 + f * duration for f in HALFWAY_WINDOW)
+    before = (tr.t >= lo) & (tr.t <= hi)
+    if not before.any():  # too few samples: the one nearest the window's middle
+        before = np.arange(len(tr.t)) == int(np.argmin(np.abs(tr.t - 0.5 * (lo + hi))))
+    return _tail_mean(tr, d) - float(d[before].mean())
+
+
 def _path_length(tr: Trajectory) -> float:
     return float(np.linalg.norm(np.diff(tr.position, axis=0), axis=1).sum())
 
@@ -139,6 +171,38 @@ _TERMS: tuple[Term, ...] = (
         f"mean |ω_z| over the last {TAIL_FRACTION:.0%} of the flight (a steady spin, not one "
         "instant of a wobble)",
         lambda tr: float(np.abs(tr.angular_velocity[tr.tail(), 2]).mean()),
+    ),
+    Term(
+        "tail_descent_speed",
+        "m/s",
+        f"height lost per second over the last {TAIL_FRACTION:.0%} of the flight (a steady "
+        "descent, past the release)",
+        _tail_descent_speed,
+    ),
+    Term(
+        "tail_x",
+        "m",
+        f"mean x of the centre of mass over the last {TAIL_FRACTION:.0%} of the flight",
+        lambda tr: _tail_mean(tr, tr.position[:, 0]),
+    ),
+    Term(
+        "tail_z",
+        "m",
+        f"mean z of the centre of mass over the last {TAIL_FRACTION:.0%} of the flight",
+        lambda tr: _tail_mean(tr, tr.position[:, 2]),
+    ),
+    Term(
+        "tail_abs_y",
+        "m",
+        f"mean |y| over the last {TAIL_FRACTION:.0%} of the flight (sideways drift)",
+        lambda tr: _tail_mean(tr, np.abs(tr.position[:, 1])),
+    ),
+    Term(
+        "axis_distance_tail_change",
+        "m",
+        f"mean distance from the start's vertical axis over the last {TAIL_FRACTION:.0%} of "
+        f"the flight minus its mean over {HALFWAY_WINDOW[0]:.0%}–{HALFWAY_WINDOW[1]:.0%} of it",
+        _axis_distance_tail_change,
     ),
     Term(
         "final_tilt",

@@ -155,3 +155,86 @@ def test_nan_flight_gives_nan_loss() -> None:
     tr = flight((0, 0, -1))
     tr.position[-1, 2] = np.nan
     assert np.isnan(get_task("descent").loss(tr))
+
+
+def _settling(n: int = 101, duration: float = 1.0) -> Trajectory:
+    """A fall from rest at v(t) = −2 (1 − e^(−t/0.1)) m/s: 2 m/s by the tail, drifting out
+    along x at 0.5 m/s, y swinging ±0.1 m."""
+    t = np.linspace(0.0, duration, n)
+    tau = 0.1
+    z = -2.0 * (t - tau * (1.0 - np.exp(-t / tau)))
+    position = np.stack([0.5 * t, 0.1 * np.sin(2 * np.pi * 10 * t), z], axis=1)
+    velocity = np.gradient(position, t, axis=0)
+    return Trajectory(
+        t=t,
+        position=position,
+        rotation=np.repeat(np.eye(3)[None], n, axis=0),
+        velocity=velocity,
+        angular_velocity=np.zeros((n, 3)),
+    )
+
+
+def test_the_steady_descent_reads_the_terminal_speed_not_the_free_fall() -> None:
+    tr = _settling()
+    descent = get_task("descent")
+    # the tail (t ≥ 0.7 s, seven time constants) falls at the terminal 2 m/s
+    assert descent.loss(tr, form="steady") == pytest.approx(2.0, rel=1e-3)
+    # the paper's loss is the height lost, free fall included: 2 (1 − 0.1) m
+    assert descent.loss(tr) == pytest.approx(1.8, rel=1e-3)
+    # a seed twice as slow in its steady fall has half the steady loss
+    tr.position[:, 2] *= 0.5
+    assert descent.loss(tr, form="steady") == pytest.approx(1.0, rel=1e-3)
+
+
+def test_the_steady_distance_averages_the_tail_positions() -> None:
+    tr = _settling()
+    tail = slice(70, 101)
+    expected = (-tr.position[tail, 0].mean() - tr.position[tail, 2].mean()) + np.abs(
+        tr.position[tail, 1]
+    ).mean()
+    assert get_task("distance").loss(tr, form="steady") == pytest.approx(expected)
+    # the swing in y: |y| at the end is 0, over the tail near 2/π of the 0.1 m amplitude
+    assert abs(tr.position[-1, 1]) < 1e-12
+    assert 0.05 < np.abs(tr.position[tail, 1]).mean() < 0.07
+
+
+def test_the_steady_boomerang_compares_the_tail_with_the_window_before_halfway() -> None:
+    # out along x to 1 m at halfway and back to 0.2 m at the end, linearly
+    n = 101
+    t = np.linspace(0.0, 1.0, n)
+    x = np.where(t <= 0.5, 2.0 * t, 1.0 - 1.6 * (t - 0.5))
+    back = Trajectory(
+        t=t,
+        position=np.stack([x, np.zeros(n), np.zeros(n)], axis=1),
+        rotation=np.repeat(np.eye(3)[None], n, axis=0),
+        velocity=np.zeros((n, 3)),
+        angular_velocity=np.zeros((n, 3)),
+    )
+    boomerang = get_task("boomerang")
+    assert boomerang.loss(back) == pytest.approx(0.2 - 1.0)
+    # tail t ∈ [0.7, 1]: mean x = 1 − 1.6 · 0.35 = 0.44; window t ∈ [0.2, 0.5]: mean 0.7
+    assert boomerang.loss(back, form="steady") == pytest.approx(0.44 - 0.7, abs=1e-9)
+
+
+def test_every_paper_task_has_a_steady_form_and_custom_has_none() -> None:
+    for kind, task in TASKS.items():
+        if kind == "custom":
+            with pytest.raises(InvalidInput, match="no steady form"):
+                task.terms([LossTerm(term="final_z")], "steady")
+            continue
+        steady = task.terms(form="steady")
+        assert steady and steady != task.terms()
+        assert all(t.term.startswith("tail_") or "tail" in t.term for t in steady)
+
+
+def test_task_specs_carry_the_loss_form_to_their_samples() -> None:
+    from pydantic import ValidationError
+
+    from shared.schemas import TaskSpec
+    from shared.tasks import loss_spec_for
+
+    spec = TaskSpec(kind="spin", bases=["a"], loss_form="steady")
+    assert loss_spec_for(spec).form == "steady"
+    assert loss_spec_for(TaskSpec(kind="spin", bases=["a"])).form == "instant"
+    with pytest.raises(ValidationError, match="custom task weighs its own terms"):
+        TaskSpec(kind="custom", bases=["a"], loss_terms=[{"term": "final_z"}], loss_form="steady")

@@ -16,6 +16,9 @@ def test_tasks_lists_every_kind_and_every_term(tmp_path: Path) -> None:
     assert [t["kind"] for t in listed["tasks"]] == list(TASKS)
     spin = next(t for t in listed["tasks"] if t["kind"] == "spin")
     assert spin["loss"] == [{"term": "abs_final_omega_z", "coefficient": -1.0}]
+    assert spin["steady_loss"] == [{"term": "tail_abs_omega_z", "coefficient": -1.0}]
+    descent = next(t for t in listed["tasks"] if t["kind"] == "descent")
+    assert descent["steady_loss"] == [{"term": "tail_descent_speed", "coefficient": 1.0}]
     names = [t["name"] for t in listed["terms"]]
     assert names == term_names() and "tail_abs_omega_z" in names
     assert all(t["unit"] and t["doc"] for t in listed["terms"])
