@@ -16,6 +16,7 @@ from shared.schemas import (
     LibraryRef,
     OneOffSimulation,
     ShapeWeights,
+    TaskEvaluation,
     TaskSpec,
     TaskStatus,
     TrajectorySummary,
@@ -88,6 +89,9 @@ class TaskPublic(TaskBase):
     started_at: float | None
     finished_at: float | None
     spec: dict[str, Any]
+    evaluation: TaskEvaluation | None = Field(
+        None, description="a study's re-flights of the task's designs and their verdicts"
+    )
 
     @classmethod
     def from_row(cls, row: TaskRow, counts: dict[str, int] | None = None) -> TaskPublic:

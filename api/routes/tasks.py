@@ -1,4 +1,5 @@
-"""Tasks: create, list, read, pause, resume, cancel, and their history for the curves."""
+"""Tasks: create, list, read, pause, resume, cancel, their history for the curves, and the
+evaluation a study reports once a task is final."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ from fastapi import APIRouter, Query, status
 from api.deps import OwnerDep, ServicesDep
 from api.schemas import IterationPoint, Page, TaskCreate, TaskCreated, TaskHistory, TaskPublic
 from services.submission import submit_task
-from shared.schemas import FINAL_SAMPLE_STATUSES, TaskStatus
+from shared.schemas import FINAL_SAMPLE_STATUSES, TaskEvaluation, TaskStatus
 from shared.store import samples, tasks
 
 router = APIRouter(prefix="/tasks", tags=["tasks"])
@@ -58,6 +59,19 @@ def act_on_task(
     with services.store.session() as s:
         row = tasks.apply_action(s, task_id, owner, action)
     return TaskPublic.from_row(row)
+
+
+@router.put("/{task_id}/evaluation", response_model=TaskPublic)
+def put_evaluation(
+    task_id: str, body: TaskEvaluation, services: ServicesDep, owner: OwnerDep
+) -> TaskPublic:
+    """Keep a study's evaluation of a final task (409 while it runs): each design's mean
+    and spread over the re-flights and the optimised design's paired verdicts; the
+    dashboard's task page shows it."""
+    with services.store.session() as s:
+        row = tasks.set_evaluation(s, task_id, owner, body)
+        counts = samples.status_counts(s, task_id)
+        return TaskPublic.from_row(row, counts)
 
 
 @router.get("/{task_id}/history", response_model=TaskHistory)

@@ -87,6 +87,43 @@ function drawHistory(history) {
   });
 }
 
+function percent(x) { return `${x >= 0 ? "+" : "−"}${Math.abs(100 * x).toFixed(1)} %`; }
+
+function verdictLine(c, name) {
+  if (!c) return "";
+  const change = c.relative_change === null ? "–" : percent(c.relative_change);
+  const ci = c.ci95 ? ` (95 % interval ${percent(c.ci95[0])} to ${percent(c.ci95[1])})` : "";
+  const p = c.p_value === null ? "" : `, p = ${c.p_value.toPrecision(2)}`;
+  return `optimised vs ${name}: ${change}${ci}${p}, ${c.pairs} paired flights: ${c.verdict}`;
+}
+
+function drawEvaluation(ev) {
+  const table = $("evaluation-table");
+  $("evaluation-none").hidden = !!ev;
+  table.hidden = !ev;
+  const body = table.querySelector("tbody");
+  body.replaceChildren();
+  if (!ev) { $("evaluation-verdict").textContent = ""; return; }
+  $("evaluation-caption").textContent =
+    `Evaluation: each design flown again under the same ${ev.reflights} fresh launches (lower loss is better)`;
+  ev.designs.forEach(d => {
+    const tr = document.createElement("tr");
+    const best = ev.best_base !== null && d.label === `base:${ev.best_base}`;
+    cell(tr, d.label + (best ? " (best base)" : ""));
+    [num(d.mean), num(d.spread), `${d.done}/${d.flights}`].forEach(v => cell(tr, v));
+    body.appendChild(tr);
+  });
+  const verdict = $("evaluation-verdict");
+  verdict.replaceChildren();
+  [[ev.comparison, `the best base (${ev.best_base})`], [ev.against_start, "the start"]].forEach(([c, name]) => {
+    if (!c) return;
+    const line = document.createElement("div");
+    line.textContent = verdictLine(c, name);
+    line.className = `verdict verdict-${c.verdict.replace(/ /g, "-")}`;
+    verdict.appendChild(line);
+  });
+}
+
 async function drawTrajectory(taskId) {
   let flight = null;
   try { flight = (await getJSON(`/tasks/${taskId}/best/trajectory`)).trajectory; } catch (_) { flight = null; }
@@ -124,6 +161,7 @@ async function refreshTask(taskId) {
     ` · samples ${Object.entries(task.samples).map(([k, v]) => `${k} ${v}`).join(", ") || "none"}` +
     (task.error ? ` · error: ${task.error}` : "");
   drawHistory(await getJSON(`/tasks/${taskId}/history`));
+  drawEvaluation(task.evaluation);
   await drawTrajectory(taskId);
   drawShape(task);  // shooting a new shape may take seconds: the tables do not wait for it
   const page = await getJSON(`/tasks/${taskId}/samples?limit=200`);

@@ -60,6 +60,8 @@ class TaskRow(Base):
     library_ref: Mapped[str | None] = mapped_column(String(80), nullable=True)
     """The library its samples name: ``builtin`` or ``sha256:<digest>`` of a stored archive,
     resolved at submission from the spec's ``library`` (None: the spec's, as written)."""
+    evaluation: Mapped[dict[str, Any] | None] = mapped_column(JsonColumn, nullable=True)
+    """The ``TaskEvaluation`` a study reported for the task once its designs were re-flown."""
     created_at: Mapped[float] = mapped_column(Float)
     updated_at: Mapped[float] = mapped_column(Float)
     started_at: Mapped[float | None] = mapped_column(Float, nullable=True)

@@ -15,7 +15,7 @@ from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
 from shared.errors import Conflict, NotFound
-from shared.schemas import FINAL_TASK_STATUSES, TaskSpec
+from shared.schemas import FINAL_TASK_STATUSES, TaskEvaluation, TaskSpec
 from shared.store.models import OptimizerStateRow, TaskRow
 
 ACTIVE_TASK_STATUSES: frozenset[str] = frozenset({"pending", "running"})
@@ -141,6 +141,20 @@ def set_status(session: Session, row: TaskRow, status: str, *, error: str | None
         row.finished_at = now
     if error is not None:
         row.error = error
+
+
+def set_evaluation(
+    session: Session, task_id: str, owner: str | None, evaluation: TaskEvaluation
+) -> TaskRow:
+    """Keep a study's evaluation of the task (replacing an earlier one); the task must be
+    final, since its designs are re-flown only once it is."""
+    row = get_task(session, task_id, owner, lock=True)
+    if row.status not in FINAL_TASK_STATUSES:
+        raise Conflict(f"task {task_id} is {row.status}: an evaluation follows a final task")
+    row.evaluation = evaluation.model_dump(mode="json")
+    row.updated_at = time.time()
+    session.flush()
+    return row
 
 
 def save_optimizer_state(

@@ -184,3 +184,68 @@ def test_system_routes(client: TestClient, ana: dict[str, str]) -> None:
     preview = {"weights": {"weights": {"a": 1.0}, "mode": "barycentric"}}
     answer = client.post(f"{API}/shapes/preview", json=preview, headers=ana)
     assert answer.status_code == 503 and "no shapes" in answer.json()["detail"]
+
+
+EVALUATION = {
+    "reflights": 6,
+    "designs": [
+        {
+            "label": "start",
+            "weights": {"a": 1.0},
+            "mean": 1.5,
+            "spread": 0.01,
+            "done": 6,
+            "flights": 6,
+        },
+        {
+            "label": "base:a",
+            "weights": {"a": 1.0},
+            "mean": 1.5,
+            "spread": 0.01,
+            "done": 6,
+            "flights": 6,
+        },
+        {
+            "label": "optimised",
+            "weights": {"a": 0.7, "b": 0.9},
+            "mean": 1.1,
+            "spread": 0.02,
+            "done": 6,
+            "flights": 6,
+        },
+    ],
+    "best_base": "a",
+    "comparison": {
+        "reference": "base:a",
+        "pairs": 6,
+        "mean_difference": -0.4,
+        "relative_change": -0.267,
+        "ci95": [-0.29, -0.24],
+        "p_value": 1e-6,
+        "verdict": "better",
+    },
+}
+
+
+def test_a_final_task_keeps_the_evaluation_a_study_reports(
+    client: TestClient, store: Store, settings: Settings, ana: dict[str, str], bob: dict[str, str]
+) -> None:
+    task_id = _create(client, ana)
+    route = f"{API}/tasks/{task_id}/evaluation"
+    assert client.put(route, json=EVALUATION, headers=ana).status_code == 409  # still running
+    assert _drive(client, store, settings, task_id).status == "done"
+    assert client.get(f"{API}/tasks/{task_id}", headers=ana).json()["evaluation"] is None
+    assert client.put(route, json=EVALUATION, headers=bob).status_code == 404
+    answer = client.put(route, json=EVALUATION, headers=ana)
+    assert answer.status_code == 200, answer.text
+    shown = client.get(f"{API}/tasks/{task_id}", headers=ana).json()["evaluation"]
+    assert shown["comparison"]["verdict"] == "better"
+    assert [d["label"] for d in shown["designs"]] == ["start", "base:a", "optimised"]
+    bad = {**EVALUATION, "comparison": {**EVALUATION["comparison"], "verdict": "great"}}
+    answer = client.put(route, json=bad, headers=ana)
+    assert answer.status_code == 422 and "verdict" in answer.text
+    nan = {**EVALUATION, "designs": [{**EVALUATION["designs"][0], "mean": "NaN"}]}
+    assert client.put(route, json=nan, headers=ana).status_code == 422
+    # the refused bodies left the kept evaluation as it was
+    shown = client.get(f"{API}/tasks/{task_id}", headers=ana).json()["evaluation"]
+    assert shown["comparison"]["verdict"] == "better"

@@ -132,3 +132,53 @@ def test_page_loads_task_appears_and_its_curve_updates(server: dict[str, Any], p
     page.wait_for_function("document.querySelectorAll('#sample-table tbody tr').length === 12")
     assert int(page.get_attribute("#trajectory-plot", "data-points") or 0) > 0
     assert errors == []
+
+
+@pytest.mark.slow
+def test_the_task_page_shows_the_evaluation_and_its_verdict(
+    server: dict[str, Any], page: Any
+) -> None:
+    from shared.schemas import TaskEvaluation, TaskSpec
+
+    store: Store = server["store"]
+    with store.session() as s:
+        row = tasks.create_task(s, owner="ana", spec=TaskSpec.model_validate(task_body()))
+        tasks.set_status(s, row, "done")
+        task_id = row.id
+    errors: list[str] = []
+    page.on("pageerror", lambda e: errors.append(str(e)))
+    page.goto(f"{server['url']}/#token={server['token']}")
+    page.goto(f"{server['url']}/#/tasks/{task_id}")
+    page.wait_for_selector("#task-view:not([hidden])")
+    page.wait_for_selector("#evaluation-none:not([hidden])")
+    design = {"weights": {"a": 1.0}, "spread": 0.01, "done": 6, "flights": 6}
+    evaluation = TaskEvaluation.model_validate(
+        {
+            "reflights": 6,
+            "designs": [
+                {"label": "start", "mean": 1.5, **design},
+                {"label": "base:a", "mean": 1.5, **design},
+                {"label": "optimised", "mean": 1.1, **design},
+            ],
+            "best_base": "a",
+            "comparison": {
+                "reference": "base:a",
+                "pairs": 6,
+                "mean_difference": -0.4,
+                "relative_change": -0.267,
+                "ci95": [-0.29, -0.24],
+                "p_value": 1e-6,
+                "verdict": "better",
+            },
+        }
+    )
+    with store.session() as s:
+        tasks.set_evaluation(s, task_id, "ana", evaluation)
+    page.wait_for_selector("#evaluation-table:not([hidden])", timeout=10_000)  # the poll
+    rows = page.locator("#evaluation-table tbody tr")
+    assert rows.count() == 3
+    assert "(best base)" in rows.nth(1).inner_text()
+    verdict = page.locator("#evaluation-verdict").inner_text()
+    assert "best base (a)" in verdict and "−26.7 %" in verdict and verdict.endswith("better")
+    assert "−29.0 % to −24.0 %" in verdict
+    assert errors == []

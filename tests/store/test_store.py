@@ -53,9 +53,9 @@ def _result(sample_id: str, loss: float, worker: str = "w1") -> SampleResult:
 
 
 def test_migrations_reach_head(store: Store) -> None:
-    assert current_revision(store.engine) == "0002"
+    assert current_revision(store.engine) == "0003"
     store.migrate()  # idempotent
-    assert current_revision(store.engine) == "0002"
+    assert current_revision(store.engine) == "0003"
 
 
 def test_sample_rows_are_inserted_once(store: Store) -> None:
