@@ -19,7 +19,7 @@ import typer
 
 from cli.apps import study_app
 from cli.output import command_errors, emit, settings
-from shared.errors import Conflict, InvalidInput
+from shared.errors import Conflict, InvalidInput, SamaraError
 from shared.schemas import FINAL_SAMPLE_STATUSES, FINAL_TASK_STATUSES, SampleSpec, TaskSpec
 
 POOL_STATE = "pool.json"
@@ -130,6 +130,14 @@ class PoolStudy:
                 return out
             typer.echo(f"re-flights: {len(out)}/{len(specs)} final", err=True)
             time.sleep(self.poll_s)
+
+    def publish(self, task_id: str, evaluation: Any) -> None:
+        # the study's own report is the record: a server that keeps no evaluation (an
+        # older one) is told so on stderr and the study goes on to write it
+        try:
+            self._http("PUT", f"/tasks/{task_id}/evaluation", evaluation.model_dump(mode="json"))
+        except SamaraError as exc:
+            typer.echo(f"the server did not keep the evaluation: {exc}", err=True)
 
     def shape(self, library: str, weights: Any) -> Any:
         import numpy as np

@@ -117,3 +117,19 @@ def _t_interval(d: np.ndarray, *, exact: bool) -> tuple[float | None, float | No
     half = float(stdtrit(n - 1, 0.5 + CONFIDENCE / 2)) * se
     p = float(2.0 * stdtr(n - 1, -abs(mean) / se))
     return mean - half, mean + half, p
+
+
+def study_comparison(
+    table: dict[str, dict[str, Any]], best_base: str | None, *, exact: bool = False
+) -> dict[str, Any] | None:
+    """The optimised design against the best base, and (under ``start``) against the
+    start, from an evaluation's ``table``: each design's stats by label (``start``,
+    ``base:NAME``, ``optimised``), with ``per_launch`` its losses (K,), None where a flight
+    gave none. None until there is an optimised design and a best base."""
+    optimised = table.get("optimised")
+    if optimised is None or best_base is None:
+        return None
+    mine = optimised["per_launch"]
+    vs_best = paired_difference(mine, table[f"base:{best_base}"]["per_launch"], exact=exact)
+    vs_start = paired_difference(mine, table["start"]["per_launch"], exact=exact)
+    return {"method": METHOD, "best_base": best_base, **vs_best, "start": vs_start}

@@ -22,6 +22,7 @@ from shared.schemas import (
     SampleSpec,
     ShapeWeights,
     SimulationSpec,
+    TaskEvaluation,
     TaskSpec,
     WeightMode,
 )
@@ -69,14 +70,21 @@ def study_designs(spec: TaskSpec, optimised: ShapeWeights | None) -> list[Design
     return designs
 
 
+def single_launch(spec: TaskSpec) -> bool:
+    """Whether the task's p(α) is one launch (every flight of a design is the same one)."""
+    from shared.tasks import alpha_for
+
+    dist = alpha_for(spec)
+    return all(box.low == box.high for box in (dist.euler, dist.velocity, dist.angular_momentum))
+
+
 def reflight_alphas(spec: TaskSpec, count: int) -> list[InitialCondition]:
     """``count`` fresh α ~ p(α); a single one when p(α) is a point (every flight would be
     the same one: the simulator is deterministic). ``count`` ≥ 1 (:func:`check_evaluation`)."""
     from shared.tasks import alpha_for, nominal_alpha, sample_alpha
 
     dist = alpha_for(spec)
-    boxes = (dist.euler, dist.velocity, dist.angular_momentum)
-    if all(box.low == box.high for box in boxes):
+    if single_launch(spec):
         return [nominal_alpha(dist)]
     rng = np.random.Generator(np.random.PCG64([spec.optimizer.seed, REFLIGHT_STREAM]))
     return [sample_alpha(dist, rng) for _ in range(count)]
@@ -136,6 +144,7 @@ class Flight:
 
 
 def _statistics(losses: list[float], flown: int) -> dict[str, Any]:
+    """Mean, spread and counts of the finite ``losses`` of ``flown`` flights."""
     return {
         "mean": float(np.mean(losses)) if losses else None,
         "spread": float(np.std(losses)) if losses else None,
@@ -152,14 +161,22 @@ def design_losses(
     flights: dict[str, Flight],
     tag: str = REFLIGHT_TAG,
 ) -> dict[str, Any]:
-    """Mean and spread of one design's loss over its re-flights, and how many gave one."""
+    """Mean and spread of one design's loss over its re-flights, how many gave one, and
+    ``per_launch``: the loss of each launch in order (K,), None where the flight gave none
+    (the pairs of :mod:`services.paired`)."""
     rows = [flights.get(reflight_id(design, j, tag)) for j in range(len(alphas))]
-    losses = [
+    per_launch = [
         float(f.loss)
-        for f in rows
         if f is not None and f.status == "done" and f.loss is not None and math.isfinite(f.loss)
+        else None
+        for f in rows
     ]
-    return {"weights": design.weights.coefficients(), **_statistics(losses, len(rows))}
+    losses = [x for x in per_launch if x is not None]
+    return {
+        "weights": design.weights.coefficients(),
+        **_statistics(losses, len(rows)),
+        "per_launch": per_launch,
+    }
 
 
 def evaluation(
@@ -167,14 +184,20 @@ def evaluation(
     alphas: list[InitialCondition],
     flights: dict[str, Flight],
     tag: str = REFLIGHT_TAG,
+    *,
+    exact: bool = False,
 ) -> dict[str, Any]:
-    """Mean and spread of each design's loss over the re-flights; the best base; the change.
+    """Mean and spread of each design's loss over the re-flights; the best base; the change;
+    the paired comparison of the optimised design with the best base and the start
+    (:func:`services.paired.study_comparison`; ``exact``: p(α) is one launch).
 
     The spread is the standard deviation over the flights that gave a loss. A flight that
     diverged or was refused counts against its design: the best natural base is the best
     mean among the bases that finished every re-flight (among those that finished the most,
     when none did), so that a base is not crowned on the few launches it survived.
     """
+    from services.paired import study_comparison
+
     table = {design.label: design_losses(design, alphas, flights, tag) for design in designs}
     bases = {k: v for k, v in table.items() if k.startswith("base:") and v["mean"] is not None}
     if bases:
@@ -199,7 +222,35 @@ def evaluation(
             "best_base": table[best]["spread"] if best else None,
             "optimised": table.get("optimised", {}).get("spread"),
         },
+        "comparison": study_comparison(
+            table, best.removeprefix("base:") if best else None, exact=exact
+        ),
     }
+
+
+def task_evaluation(report: dict[str, Any]) -> TaskEvaluation:
+    """What a study tells the task's server of its evaluation (the dashboard shows it)."""
+    ev = report["evaluation"]
+
+    def paired(c: dict[str, Any] | None, reference: str) -> dict[str, Any] | None:
+        if c is None:
+            return None
+        keys = ("pairs", "mean_difference", "relative_change", "ci95", "p_value", "verdict")
+        return {"reference": reference, **{k: c[k] for k in keys}}
+
+    comparison = ev.get("comparison")
+    fields = ("weights", "mean", "spread", "done", "flights")
+    return TaskEvaluation.model_validate(
+        {
+            "reflights": report["reflights"],
+            "designs": [
+                {"label": label, **{k: v[k] for k in fields}} for label, v in ev["designs"].items()
+            ],
+            "best_base": ev["best_base"],
+            "comparison": paired(comparison, f"base:{ev['best_base']}"),
+            "against_start": paired(comparison and comparison["start"], "start"),
+        }
+    )
 
 
 def check_evaluation(reflights: int, validation: int | None) -> None:

@@ -9,7 +9,7 @@ from typing import Any
 
 from shared.errors import InvalidInput
 from shared.registry import lookup
-from shared.schemas import TaskSpec, WeightMode
+from shared.schemas import LossForm, TaskSpec, WeightMode
 
 PAPER_TASKS = Path(__file__).resolve().parents[2] / "examples" / "paper"
 """The experiments' task files."""
@@ -46,6 +46,8 @@ class Column:
 
     name: str
     description: str
+    loss_form: LossForm
+    """The task's loss in this column: the paper's (``instant``) or its ``steady`` form."""
     simulation: dict[str, Any] = field(default_factory=dict)
     """SimulationSpec fields it sets over the task file's, unless the task flies a built
     prototype (``mass_model: prototype``): its masses are measured, and the public code
@@ -59,12 +61,18 @@ class Column:
 
 
 COLUMNS: dict[str, Column] = {
-    "samara": Column("samara", "samara's default flight, as the task file gives it"),
+    "samara": Column(
+        "samara",
+        "samara's default flight, as the task file gives it, and the task's steady loss "
+        "(averaged over the last 30 % of the flight)",
+        "steady",
+    ),
     "reproduction": Column(
         "reproduction",
         "the paper's own configuration: the public code's mass model (nut at the shot "
         "shape's origin, the shell as equal masses on the vertices; a built prototype's "
-        "own masses) on the task's lattice",
+        "own masses) on the task's lattice, and the paper's loss (read at one instant)",
+        "instant",
         {"mass_model": "paper"},
     ),
 }
@@ -88,7 +96,8 @@ def study_task(
     column: Column | None = None,
 ) -> TaskSpec:
     """The experiment's TaskSpec: its task file (or ``task_file``), with the weight mode
-    and the iteration budget replaced when given, in ``column``'s configuration."""
+    and the iteration budget replaced when given, in ``column``'s configuration (its
+    lattice settings and its form of the loss; the task file's own without a column)."""
     from shared.tasks.files import load_task_file
 
     if budget is not None and budget < 1:
@@ -103,6 +112,8 @@ def study_task(
             f"needs kind {experiment.kind!r}"
         )
     data = spec.model_dump(mode="json")
+    if column is not None:
+        data["loss_form"] = column.loss_form
     if mode is not None and mode != spec.mode.value:
         data["mode"] = mode
         if mode == WeightMode.barycentric.value:

@@ -7,6 +7,32 @@ from typing import Any
 from services.paper.experiments import get_column
 
 
+def verdict_lines(comparison: dict[str, Any] | None) -> list[str]:
+    """The paired verdicts of an evaluation, one line each against the best base and the
+    start (none without an optimised design)."""
+    if comparison is None:
+        return []
+
+    def line(c: dict[str, Any], name: str) -> str:
+        change = c["relative_change"]
+        text = f"optimised vs {name}, paired over {c['pairs']} launches: "
+        text += "no pair" if change is None else f"{100 * change:+.1f} %"
+        if c["ci95"] is not None:
+            low, high = c["ci95"]
+            text += f", 95 % interval {100 * low:+.1f} % to {100 * high:+.1f} %"
+        if c["p_value"] is not None:
+            text += f", p = {c['p_value']:.2g}"
+        lost = c["lost"]["design"]
+        if lost:
+            text += f", {lost} flight(s) lost that the reference finished"
+        return f"{text}: {c['verdict'].upper()}"
+
+    return [
+        line(comparison, f"the best base ({comparison['best_base']})"),
+        line(comparison["start"], "the start"),
+    ]
+
+
 def evaluation_table(report: dict[str, Any]) -> str:
     """The re-evaluation as a plain-text table (lower loss is better)."""
     ev = report["evaluation"]
@@ -34,6 +60,7 @@ def evaluation_table(report: dict[str, Any]) -> str:
                 f"optimised vs best base ({ev['best_base']}): {100 * change:+.1f} % change of "
                 "the mean loss (negative: better)"
             )
+        lines.extend(verdict_lines(ev.get("comparison")))
 
     rows(ev)
     check = report.get("validation")

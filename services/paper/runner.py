@@ -25,7 +25,9 @@ from services.paper.evaluation import (
     evaluation,
     reflight_alphas,
     reflight_specs,
+    single_launch,
     study_designs,
+    task_evaluation,
     validation_designs,
 )
 from services.paper.experiments import Experiment
@@ -35,6 +37,7 @@ from shared.schemas import (
     InitialCondition,
     SampleSpec,
     ShapeWeights,
+    TaskEvaluation,
     TaskSpec,
     WeightMode,
 )
@@ -80,6 +83,11 @@ class StudyBackend(Protocol):
 
     def fly(self, specs: list[SampleSpec]) -> dict[str, Flight]:
         """Fly the samples that have no final result yet; every spec's result, by id."""
+        ...
+
+    def publish(self, task_id: str, evaluation: TaskEvaluation) -> None:
+        """Keep the evaluation on the task (after :meth:`run_task` and :meth:`fly`), where
+        the dashboard shows it; again on a restart, replacing the earlier one."""
         ...
 
 
@@ -234,6 +242,12 @@ class EmbeddedStudy:
             row = s.get(SampleRow, sample_id)
             return row.status if row is not None and row.status in FINAL_SAMPLE_STATUSES else None
 
+    def publish(self, task_id: str, evaluation: TaskEvaluation) -> None:
+        from shared.store import tasks
+
+        with self.store.session() as s:
+            tasks.set_evaluation(s, task_id, STUDY_OWNER, evaluation)
+
     def shape(self, library: str, weights: ShapeWeights) -> Any:
         from services.shapes import ShapeService
 
@@ -284,13 +298,15 @@ def run_study(
         "reflight_seed": [spec.optimizer.seed, REFLIGHT_STREAM],
         "optimiser_best_loss": outcome.best_loss,
     }
-    ev = evaluation(designs, alphas, flights)
+    ev = evaluation(designs, alphas, flights, exact=single_launch(spec))
     report["evaluation"] = ev
     for key in ("start_loss", "best_base", "best_base_loss", "optimised_loss", "spread"):
         report[key] = ev[key]
     report["relative_change"] = ev["relative_change"]
+    report["comparison"] = ev["comparison"]
     if validation is not None:
         report["validation"] = validate(spec, backend, designs, alphas[:validation], ev, progress)
+    backend.publish(outcome.task_id, task_evaluation(report))
     return report, outcome, designs, flights
 
 
@@ -323,5 +339,7 @@ def validate(
         "lattice": {"grid": fine.grid, "dx": fine.dx, "dt": fine.dt, "steps": fine.steps},
         "reflights": len(alphas),
         "flights": len(specs),
-        "evaluation": evaluation(chosen, alphas, flights, VALIDATION_TAG),
+        "evaluation": evaluation(
+            chosen, alphas, flights, VALIDATION_TAG, exact=single_launch(spec)
+        ),
     }

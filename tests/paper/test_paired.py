@@ -107,3 +107,21 @@ def test_no_pair_at_all_and_mismatched_lengths() -> None:
     assert c["pairs"] == 0 and c["mean_difference"] is None and c["verdict"] == UNDECIDED
     with pytest.raises(ValueError, match="3 design losses against 2"):
         paired_difference([1.0, 2.0, 3.0], [1.0, 2.0])
+
+
+def test_a_study_compares_the_optimised_design_with_the_best_base_and_the_start() -> None:
+    from services.paired import study_comparison
+
+    table = {
+        "start": {"per_launch": [1.0, 1.1, 0.9, 1.0]},
+        "base:a": {"per_launch": [0.8, 0.85, 0.75, 0.8]},
+        "base:b": {"per_launch": [1.0, 1.1, 0.9, 1.0]},
+        "optimised": {"per_launch": [0.79, 0.85, 0.76, 0.8]},
+    }
+    c = study_comparison(table, "a")
+    assert c is not None and c["best_base"] == "a"
+    assert c["verdict"] == UNDECIDED and c["ci95"][0] < 0 < c["ci95"][1]
+    assert c["start"]["verdict"] == BETTER
+    assert c["start"]["relative_change"] == pytest.approx(-0.2, abs=0.01)
+    assert study_comparison({k: v for k, v in table.items() if k != "optimised"}, "a") is None
+    assert study_comparison(table, None) is None

@@ -25,6 +25,7 @@ from services.paper.evaluation import (
     reflight_id,
     reflight_specs,
     study_designs,
+    task_evaluation,
 )
 from services.paper.experiments import (
     EXPERIMENTS,
@@ -33,6 +34,7 @@ from services.paper.experiments import (
     get_experiment,
     study_task,
 )
+from services.paper.report import verdict_lines
 from services.paper.runner import as_current
 from shared.errors import InvalidInput, UnknownKey
 from shared.optim.batch import spec_fingerprint
@@ -88,10 +90,16 @@ def test_every_experiment_has_its_task_file(name: str) -> None:
 
 
 @pytest.mark.parametrize("name", ["run.yaml", "run-builtin.yaml"])
-def test_make_run_task_files_are_spin_studies(name: str) -> None:
-    spec = study_task(get_experiment("spin"), REPO / "examples" / name)
+def test_make_run_task_files_are_steady_descent_studies(name: str) -> None:
+    spec = study_task(
+        get_experiment("descent"), REPO / "examples" / name, column=get_column("samara")
+    )
     assert spec.simulation is not None and spec.simulation.grid == 41  # the default lattice
     assert spec.simulation.dx == 0.005 and spec.simulation.dt == 1e-4
+    # 0.4 s: the tail (its last 30 %) starts past the seeds' settling time, about v_t/g
+    assert spec.simulation.steps * spec.simulation.dt == pytest.approx(0.4)
+    assert spec.loss_form == "steady" and spec.mode is WeightMode.arbitrary
+    assert spec.initial_weights is not None and spec.initial_weights[spec.bases[0]] == 1
 
 
 def test_paper_caps_of_the_weight_sum() -> None:
@@ -119,13 +127,18 @@ def test_the_reproduction_column_sets_the_public_codes_masses_and_nothing_else()
     spin = get_experiment("spin")
     samara = study_task(spin, column=get_column("samara"))
     reproduction = study_task(spin, column=get_column("reproduction"))
-    assert samara == study_task(spin)
+    # the samara column flies the steady loss, the reproduction column the paper's
+    assert (samara.loss_form, reproduction.loss_form) == ("steady", "instant")
+    assert study_task(spin).loss_form == "instant"  # the task file's own
+    assert samara.model_dump(exclude={"loss_form"}) == study_task(spin).model_dump(
+        exclude={"loss_form"}
+    )
     assert reproduction.simulation is not None and samara.simulation is not None
     assert reproduction.simulation.mass_model == "paper"
     rest = reproduction.simulation.model_dump(exclude={"mass_model"})
     assert rest == samara.simulation.model_dump(exclude={"mass_model"})
-    assert reproduction.model_dump(exclude={"simulation"}) == samara.model_dump(
-        exclude={"simulation"}
+    assert reproduction.model_dump(exclude={"simulation", "loss_form"}) == samara.model_dump(
+        exclude={"simulation", "loss_form"}
     )
     # a task file without a simulation gets its kind's default, in the column's masses
     boomerang = study_task(get_experiment("boomerang"), column=get_column("reproduction"))
@@ -141,7 +154,7 @@ def test_a_built_prototype_keeps_its_measured_masses_in_every_column() -> None:
         assert task.simulation is not None and task.simulation.mass_model == "prototype"
         assert task.simulation.prototype is not None
         assert task.simulation.prototype.nut_mass == 8e-5
-    assert tasks[0] == tasks[1]
+    assert tasks[0].model_dump(exclude={"loss_form"}) == tasks[1].model_dump(exclude={"loss_form"})
 
 
 def test_a_spec_stored_by_an_earlier_version_is_found_again() -> None:
@@ -247,6 +260,42 @@ def test_evaluation_picks_the_best_base_by_its_mean() -> None:
     assert ev["start_loss"] == -2.0 and ev["spread"]["start"] == 1.0
     assert ev["optimised_loss"] == -3.0 and ev["designs"]["optimised"]["done"] == 1
     assert ev["relative_change"] == pytest.approx(-0.2)
+    # one pair against b (the optimised lost the other launch): nothing to call
+    assert ev["comparison"]["pairs"] == 1 and ev["comparison"]["lost"]["design"] == 1
+    assert ev["comparison"]["verdict"] == "not distinguishable"
+
+
+def test_the_evaluation_compares_the_optimised_design_launch_by_launch() -> None:
+    w = ShapeWeights
+    designs = [
+        Design("start", w(weights={"a": 1.0}, mode="barycentric")),
+        Design("base:a", w(weights={"a": 1.0}, mode="barycentric")),
+        Design("base:b", w(weights={"b": 1.0}, mode="barycentric")),
+        Design("optimised", w(weights={"a": 0.5, "b": 0.5}, mode="barycentric")),
+    ]
+    alphas = [None] * 4
+    # the launches move every design alike (spreads 0.1); the optimised gains 0.05 on each
+    losses = {
+        "base:a": [1.0, 1.2, 1.1, 0.95],
+        "base:b": [1.3, 1.5, 1.4, 1.25],
+        "optimised": [0.95, 1.16, 1.05, 0.9],
+    }
+    ev = evaluation(designs, alphas, _flights(designs, losses))  # type: ignore[arg-type]
+    c = ev["comparison"]
+    assert c["best_base"] == "a" and c["pairs"] == 4 and c["verdict"] == "better"
+    assert c["mean_difference"] == pytest.approx(-0.0475)
+    assert c["ci95"][1] < 0 and c["p_value"] < 0.01
+    assert c["start"]["verdict"] == "better"  # the start is a alone
+    assert ev["designs"]["optimised"]["per_launch"] == losses["optimised"]
+    lines = verdict_lines(c)
+    assert lines[0].startswith("optimised vs the best base (a), paired over 4 launches: -4.5 %")
+    assert lines[0].endswith(": BETTER")
+    # what the study tells the task's server (the dashboard's evaluation panel)
+    told = task_evaluation({"reflights": 4, "evaluation": ev})
+    assert [d.label for d in told.designs] == ["start", "base:a", "base:b", "optimised"]
+    assert told.comparison is not None and told.comparison.reference == "base:a"
+    assert told.comparison.verdict == "better" and told.best_base == "a"
+    assert told.against_start is not None and told.against_start.reference == "start"
 
 
 def test_a_base_that_diverged_on_some_launches_is_not_the_best_base() -> None:
@@ -309,6 +358,10 @@ def test_tiny_study_end_to_end(tmp_path: Path) -> None:
     designs = report["evaluation"]["designs"]
     assert report["best_base_loss"] == min(designs[f"base:{b}"]["mean"] for b in report["bases"])
     assert set(report["spread"]) == {"start", "best_base", "optimised"}
+    comparison = report["comparison"]
+    assert comparison["best_base"] == report["best_base"] and comparison["pairs"] <= 2
+    assert comparison["verdict"] in ("better", "worse", "not distinguishable")
+    assert comparison == report["evaluation"]["comparison"]
     for name in ("loss_curve", "radar", "shapes", "trajectories", "table"):
         assert Path(report["files"][name]).is_file(), name
     assert json.loads((out / "study.json").read_text())["task_id"] == report["task_id"]
@@ -330,6 +383,48 @@ def test_tiny_study_end_to_end(tmp_path: Path) -> None:
     table = (out / "reevaluation.txt").read_text()
     assert "validation at the 'validate' fidelity (25³, 60 steps)" in table
     assert f"column samara: {get_column('samara').description}" in table
+    assert f"optimised vs the best base ({report['best_base']}), paired over" in table
+    # the study told its store's task the evaluation (the dashboard's task page reads it)
+    with sqlite3.connect(out / "study.db") as con:
+        (kept,) = con.execute("SELECT evaluation FROM tasks").fetchone()
+    assert json.loads(kept)["comparison"]["verdict"] == comparison["verdict"]
+
+
+SHORT_RUN = {"grid": 17, "dx": 0.015, "cells_per_unit": 1.0, "steps": 60, "record_every": 10}
+"""`make run`'s task on a coarse lattice for a few steps: the whole command, in seconds."""
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["run.yaml", "run-builtin.yaml"])
+def test_the_short_form_of_make_run_designs_evaluates_and_prints_the_verdicts(
+    tmp_path: Path, name: str
+) -> None:
+    import yaml
+
+    from shared.tasks.files import load_task_file
+
+    spec = load_task_file(REPO / "examples" / name)
+    if spec.library == "builtin" and not (BUILTIN_DIR / "momenta.npz").exists():
+        pytest.skip("the built-in library is not built yet")
+    if spec.library != "builtin" and not (REPO.parent / "shared" / "seeds" / spec.library).is_dir():
+        pytest.skip(f"../shared/seeds/{spec.library} is absent")
+    data = spec.model_dump(mode="json")
+    data["simulation"].update(SHORT_RUN)
+    data["optimizer"].update(iterations=1, probes=1)
+    data["optimizer"]["options"]["surrogate_steps"] = 10
+    task = tmp_path / name
+    task.write_text(yaml.safe_dump(data))
+    out = tmp_path / "run"
+    args = ("--task", str(task), "--reflights", "2", "--out", str(out))
+    result = _cli("descent", *args)
+    assert result.exit_code == 0, result.output  # type: ignore[attr-defined]
+    printed = result.stdout  # type: ignore[attr-defined]
+    report = json.loads((out / "study.json").read_text())
+    assert report["comparison"]["verdict"].upper() in printed
+    assert f"optimised vs the best base ({report['best_base']})" in printed
+    assert report["comparison"]["verdict"] in ("better", "worse", "not distinguishable")
+    for figure in ("loss_curve", "radar", "shapes", "trajectories"):
+        assert (out / f"{figure}.png").is_file(), figure
 
 
 def _rows(db: Path) -> dict[str, tuple[str, float | None]]:
