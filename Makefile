@@ -16,16 +16,18 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet -e '.[dev]'
 	touch $(STAMP)
 
-# The main job: design a spinning seed from natural single-winged samaras (the built-in
-# library's where ../shared/seeds is absent) on the default 41³ flight, shortened to 0.2 s,
+# The main job: design a seed that falls slowly (the steady descent over the last 30 % of a
+# 0.4 s flight) from two natural seeds that fall turning (the built-in library's two
+# dipterocarp-like shapes where ../shared/seeds is absent) on the default 41³ lattice,
 # embedded (SQLite + inline executor), then re-fly the start, each base and the optimised
-# design under RUN_REFLIGHTS fresh α: the table is printed and lands, with the figures, in
-# $(RUN_OUT). Started again it finds its finished study there; `rm -rf $(RUN_OUT)` starts over.
+# design under RUN_REFLIGHTS fresh α and compare them launch by launch: the table and the
+# paired verdicts are printed and land, with the figures, in $(RUN_OUT). Started again it
+# finds its finished study there; `rm -rf $(RUN_OUT)` starts over.
 RUN_OUT ?= out/run
-RUN_REFLIGHTS ?= 8
+RUN_REFLIGHTS ?= 6
 RUN_TASK ?= $(if $(wildcard ../shared/seeds/natural5000/momenta.npz),examples/run.yaml,examples/run-builtin.yaml)
 run: install
-	$(BIN)/samara study paper spin --task $(RUN_TASK) --reflights $(RUN_REFLIGHTS) --out $(RUN_OUT)
+	$(BIN)/samara study paper descent --task $(RUN_TASK) --reflights $(RUN_REFLIGHTS) --out $(RUN_OUT)
 
 # Blend natural seeds (built-in ones where ../shared is absent): mesh, render, quality report.
 demo: install
