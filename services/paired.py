@@ -6,13 +6,13 @@ on the K paired differences d_j = L_design(α_j) − L_reference(α_j), not on t
 spreads side by side, whose spreads also hold the launches' own effect.
 
 The interval is the paired t interval: mean(d) ± t₀.₉₇₅(n − 1) · sd(d) / √n, with the p-value
-of the two-sided paired t test. Not a bootstrap over the α: with the protocol's 8–12 launches
-a percentile bootstrap is too narrow (it resamples n values, so it knows no spread beyond the
-n it saw, and its quantiles are the normal's, not Student's), which would call a design
-better more often than 2.5 % of the time when it is not; the t interval holds its level for
-normal differences at any n and is close to it for the launch-to-launch noise of a flight,
-and it needs no random draws of its own. ``tests/paper/test_paired.py`` measures its false
-"better" rate on synthetic losses.
+of the two-sided paired t test. Not a bootstrap over the α: with the protocol's 6–12 launches
+a percentile bootstrap's interval is too narrow (it resamples the n differences it saw, and
+its quantiles are nearly the normal's, not Student's), so it calls equal designs better far
+more often than the 2.5 % its 95 % promises: 6 % at 8 launches. The t interval holds its
+level for normal differences at any n, stays under it for heavy-tailed ones, and needs no
+random draws of its own. ``tests/paper/test_paired.py`` measures both rates on synthetic
+losses.
 
 A design is ``better`` only where the whole interval lies below zero (lower loss is better),
 ``worse`` where it lies above, ``not distinguishable`` otherwise. A launch on which either

@@ -125,3 +125,18 @@ def test_a_study_compares_the_optimised_design_with_the_best_base_and_the_start(
     assert c["start"]["relative_change"] == pytest.approx(-0.2, abs=0.01)
     assert study_comparison({k: v for k, v in table.items() if k != "optimised"}, "a") is None
     assert study_comparison(table, None) is None
+
+
+def test_a_percentile_bootstrap_would_call_equal_designs_better_too_often() -> None:
+    # why the comparison is a t interval: over 8 launches a seeded percentile bootstrap of the
+    # mean difference lies wholly below zero for about 6 % of equal designs, not 2.5 %
+    rng = np.random.Generator(np.random.PCG64(5))
+    trials, n, resamples = 1500, 8, 1000
+    bootstrap = t_interval = 0
+    for _ in range(trials):
+        d = rng.normal(0.0, 1.0, n)
+        means = rng.choice(d, (resamples, n)).mean(axis=1)
+        bootstrap += np.quantile(means, 0.975) < 0
+        t_interval += paired_difference(list(d), [0.0] * n)["verdict"] == BETTER
+    assert bootstrap / trials > 0.045
+    assert t_interval / trials < 0.035
