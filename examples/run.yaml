@@ -4,13 +4,12 @@
 # five-lobed calyx that falls turning), seed40 (Congea tomentosa) and seed60, the three
 # seeds the paper study's Sec. 9.1 design is made of (docs/results.md: 0.96 seed00 + 0.59
 # seed40 + 0.35 seed60 fell 33 % less than the best base). Under samara's masses that blend
-# falls at 1.04 m/s over the tail of this flight against seed00's 1.46: the space holds a
-# seed that falls slower because its wing is larger on the same 0.5 g.
+# ends this flight falling at 1.06 m/s against seed00's 1.52 (docs/results/make-run/): the
+# space holds a seed that falls slower because its wing is larger on the same 0.5 g.
 # Why this flight: a seed released from rest first falls freely, then settles into its
-# terminal descent within a few v_t/g (0.1–0.16 s at these seeds' 1.0–1.5 m/s). Over the tail
-# of a 0.4 s flight (from 0.28 s) the blend above falls within 5 % of its speed at the end,
-# seed00 within 10 % (still gaining 1.3 m/s² there, g/8; the blend 0.5 m/s²): the loss reads
-# the settled fall, not the free fall of the first tenths of a second.
+# terminal descent within a few v_t/g (0.1–0.16 s at 1.0–1.5 m/s). The tail of a 0.4 s
+# flight starts at 0.28 s, past that: the loss reads the settled fall, not the free fall of
+# the first tenths of a second, and the slower a seed falls the sooner it settles.
 # Arbitrary weights (each in [0, 1], their sum at most 2, as in the paper) started at
 # seed00 alone, ZeroGrads-expectation with the paper's σ schedule, each release with its
 # Euler angles uniform in ±0.005 rad (the task's p(α)). The default flight configuration
