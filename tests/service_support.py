@@ -261,3 +261,27 @@ def one_stored_sample(store: Any, weights: dict[str, float] | None = None) -> An
     with store.session() as s:
         samples.add_samples(s, [samples.NewSample(spec=x, owner="ana", key=sample.key)])
     return x
+
+
+def evaluation_body() -> dict[str, Any]:
+    """A study's evaluation of a task (``TaskEvaluation`` as JSON): the start, a base and
+    the optimised design under 6 launches, the optimised better than the base."""
+    design = {"weights": {"a": 1.0}, "spread": 0.01, "done": 6, "flights": 6}
+    return {
+        "reflights": 6,
+        "designs": [
+            {"label": "start", "mean": 1.5, **design},
+            {"label": "base:a", "mean": 1.5, **design},
+            {"label": "optimised", **design, "weights": {"a": 0.7, "b": 0.9}, "mean": 1.1},
+        ],
+        "best_base": "a",
+        "comparison": {
+            "reference": "base:a",
+            "pairs": 6,
+            "mean_difference": -0.4,
+            "relative_change": -0.267,
+            "ci95": [-0.29, -0.24],
+            "p_value": 1e-6,
+            "verdict": "better",
+        },
+    }

@@ -6,7 +6,7 @@ from typing import Any
 
 import pytest
 from fastapi.testclient import TestClient
-from service_support import StubOptimizers, task_body
+from service_support import StubOptimizers, evaluation_body, task_body
 
 from services.coordinator import Coordinator
 from shared.config import Settings
@@ -186,45 +186,7 @@ def test_system_routes(client: TestClient, ana: dict[str, str]) -> None:
     assert answer.status_code == 503 and "no shapes" in answer.json()["detail"]
 
 
-EVALUATION = {
-    "reflights": 6,
-    "designs": [
-        {
-            "label": "start",
-            "weights": {"a": 1.0},
-            "mean": 1.5,
-            "spread": 0.01,
-            "done": 6,
-            "flights": 6,
-        },
-        {
-            "label": "base:a",
-            "weights": {"a": 1.0},
-            "mean": 1.5,
-            "spread": 0.01,
-            "done": 6,
-            "flights": 6,
-        },
-        {
-            "label": "optimised",
-            "weights": {"a": 0.7, "b": 0.9},
-            "mean": 1.1,
-            "spread": 0.02,
-            "done": 6,
-            "flights": 6,
-        },
-    ],
-    "best_base": "a",
-    "comparison": {
-        "reference": "base:a",
-        "pairs": 6,
-        "mean_difference": -0.4,
-        "relative_change": -0.267,
-        "ci95": [-0.29, -0.24],
-        "p_value": 1e-6,
-        "verdict": "better",
-    },
-}
+EVALUATION = evaluation_body()
 
 
 def test_a_final_task_keeps_the_evaluation_a_study_reports(

@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from service_support import StubCatalog, StubOptimizers, task_body
+from service_support import StubCatalog, StubOptimizers, evaluation_body, task_body
 
 from api.app import create_app
 from services.coordinator import Coordinator
@@ -151,27 +151,7 @@ def test_the_task_page_shows_the_evaluation_and_its_verdict(
     page.goto(f"{server['url']}/#/tasks/{task_id}")
     page.wait_for_selector("#task-view:not([hidden])")
     page.wait_for_selector("#evaluation-none:not([hidden])")
-    design = {"weights": {"a": 1.0}, "spread": 0.01, "done": 6, "flights": 6}
-    evaluation = TaskEvaluation.model_validate(
-        {
-            "reflights": 6,
-            "designs": [
-                {"label": "start", "mean": 1.5, **design},
-                {"label": "base:a", "mean": 1.5, **design},
-                {"label": "optimised", "mean": 1.1, **design},
-            ],
-            "best_base": "a",
-            "comparison": {
-                "reference": "base:a",
-                "pairs": 6,
-                "mean_difference": -0.4,
-                "relative_change": -0.267,
-                "ci95": [-0.29, -0.24],
-                "p_value": 1e-6,
-                "verdict": "better",
-            },
-        }
-    )
+    evaluation = TaskEvaluation.model_validate(evaluation_body())
     with store.session() as s:
         tasks.set_evaluation(s, task_id, "ana", evaluation)
     page.wait_for_selector("#evaluation-table:not([hidden])", timeout=10_000)  # the poll

@@ -245,14 +245,19 @@ def _flights(designs: list[Design], losses: dict[str, list]) -> dict[str, Flight
     }
 
 
-def test_evaluation_picks_the_best_base_by_its_mean() -> None:
+def _start_two_bases_and_optimised() -> list[Design]:
+    """The designs of a study with bases a and b, started at a alone."""
     w = ShapeWeights
-    designs = [
+    return [
         Design("start", w(weights={"a": 1.0}, mode="barycentric")),
         Design("base:a", w(weights={"a": 1.0}, mode="barycentric")),
         Design("base:b", w(weights={"b": 1.0}, mode="barycentric")),
         Design("optimised", w(weights={"a": 0.5, "b": 0.5}, mode="barycentric")),
     ]
+
+
+def test_evaluation_picks_the_best_base_by_its_mean() -> None:
+    designs = _start_two_bases_and_optimised()
     alphas = [None, None]  # only their number matters here
     losses = {"base:a": [-1.0, -3.0], "base:b": [-2.5, -2.5], "optimised": [-3.0, None]}
     ev = evaluation(designs, alphas, _flights(designs, losses))  # type: ignore[arg-type]
@@ -266,13 +271,7 @@ def test_evaluation_picks_the_best_base_by_its_mean() -> None:
 
 
 def test_the_evaluation_compares_the_optimised_design_launch_by_launch() -> None:
-    w = ShapeWeights
-    designs = [
-        Design("start", w(weights={"a": 1.0}, mode="barycentric")),
-        Design("base:a", w(weights={"a": 1.0}, mode="barycentric")),
-        Design("base:b", w(weights={"b": 1.0}, mode="barycentric")),
-        Design("optimised", w(weights={"a": 0.5, "b": 0.5}, mode="barycentric")),
-    ]
+    designs = _start_two_bases_and_optimised()
     alphas = [None] * 4
     # the launches move every design alike (spreads 0.1); the optimised gains 0.05 on each
     losses = {
