@@ -337,12 +337,14 @@ def fidelity_command(
     wall: str = typer.Option("bounce_back", "--wall", help=WALL_HELP),
     as_json: bool = typer.Option(False, "--json", help="print one JSON object"),
 ) -> None:
-    """The 8 base natural seeds released from rest: descent, spin, motion pattern."""
+    """The 8 base natural seeds released from rest: descent, spin, motion pattern and
+    whether each autorotates (``shared.sim.motion``)."""
     with command_errors():
         from dataclasses import asdict
 
         from shared.schemas import SimulationSpec
         from shared.sim.fidelity import BASE_SEEDS, MEASURED, run_fidelity
+        from shared.sim.motion import DEFAULT_CRITERIA
         from shared.tasks.vocabulary import entry_context
 
         cfg = settings()
@@ -367,6 +369,7 @@ def fidelity_command(
             "lattice": {"grid": spec.grid, "dx": spec.dx, "dt": spec.dt, "steps": spec.steps},
             "positivity": spec.positivity,
             "wall": spec.wall,
+            "criteria": asdict(DEFAULT_CRITERIA),
             "seeds": [
                 asdict(s) | {"descent": s.descent_speed, "spin": s.spin_rate} for s in summaries
             ],
@@ -381,6 +384,7 @@ def fidelity_command(
             human="\n".join(
                 f"{s.key}: {s.descent_speed:.2f} m/s, {s.spin_rate:.1f} rad/s"
                 f"{'' if s.spin_sign_held else ' (sign changes)'}, {s.pattern}"
+                f"{', autorotates' if s.autorotates else ''}"
                 for s in summaries
             ),
         )

@@ -1,8 +1,8 @@
 """The fidelity study (paper Sec. 8.3, Fig. 8): natural seeds released from rest.
 
 Each base seed of the natural library falls from rest for ``spec.steps`` steps; its flight
-is summarised as a descent speed, a spin rate and a motion pattern, to be set beside
-measured samaras.
+is summarised as a descent speed, a spin rate, a motion pattern and whether it autorotates
+(``shared.sim.motion``), to be set beside measured samaras.
 """
 
 from __future__ import annotations
@@ -15,7 +15,15 @@ import numpy as np
 
 from shared.schemas import InitialCondition, SimulationSpec
 from shared.shapes.mesh import TriangleMesh
-from shared.sim.trajectory import TAIL_FRACTION, Trajectory
+from shared.sim.motion import (
+    DEFAULT_CRITERIA,
+    MotionCriteria,
+    autorotates,
+    axis_offset,
+    pattern,
+    tail_motion,
+)
+from shared.sim.trajectory import Trajectory
 
 BASE_SEEDS: tuple[str, ...] = tuple(f"seed{k}0" for k in range(8))
 """The paper's base seeds: the first specimen of species 0–7."""
@@ -28,27 +36,8 @@ MEASURED: dict[str, tuple[float, float | None, str]] = {
 
 
 @dataclass(frozen=True)
-class PatternThresholds:
-    """Where one motion pattern ends and another begins (commented judgement calls)."""
-
-    tail_fraction: float = TAIL_FRACTION
-    """Summaries average over this last share of the flight (past the release transient)."""
-    spin_rad_s: float = 15.0
-    """Below this mean |ω_z| a seed is not autorotating (a leaf tumbles at a few rad/s)."""
-    off_centre: float = 0.25
-    """Spin axis this far from the planform centre (share of the seed's radius) = 'around
-    the seed' (asymmetric, samara-like) rather than 'about its own centre'."""
-    sway_m_s: float = 0.05
-    """Lateral speed swings (std) above this make a non-spinning descent 'oscillating'."""
-
-
-DEFAULT_THRESHOLDS = PatternThresholds()
-"""The thresholds the study uses."""
-
-
-@dataclass(frozen=True)
 class FlightSummary:
-    """What one release from rest did (SI units)."""
+    """What one release from rest did (SI units; ``shared.sim.motion`` for the criteria)."""
 
     key: str
     descent_speed: float
@@ -62,8 +51,9 @@ class FlightSummary:
     axis_offset: float
     """Distance of the centre of mass from the planform centre over the seed's radius."""
     pattern: str
-    """``spinning around the seed``, ``spinning about its own centre``,
-    ``oscillating descent`` or ``steady descent``."""
+    """One of ``shared.sim.motion.PATTERNS``, or ``diverged`` / ``infeasible``."""
+    autorotates: bool
+    """The autorotation criterion (``shared.sim.motion.autorotates``)."""
     final_z: float
     diverged: str | None = None
 
@@ -73,29 +63,22 @@ def summarise(
     traj: Trajectory,
     mesh: TriangleMesh,
     center_of_mass: np.ndarray,
-    thresholds: PatternThresholds = DEFAULT_THRESHOLDS,
+    criteria: MotionCriteria = DEFAULT_CRITERIA,
 ) -> FlightSummary:
-    """Descent speed, spin, sway and pattern of one flight (``center_of_mass`` in template
-    units, as the mesh)."""
-    tail = traj.tail(thresholds.tail_fraction)
-    descent = float(-traj.velocity[tail, 2].mean())
-    spin_z = traj.angular_velocity[tail, 2]
-    spin = float(np.abs(spin_z).mean())
-    held = bool(np.all(spin_z > 0) or np.all(spin_z < 0))
-    sway = float(np.linalg.norm(traj.velocity[tail, :2].std(axis=0)))
-    planform = 0.5 * (mesh.vertices.min(axis=0) + mesh.vertices.max(axis=0))
-    radius = float(np.linalg.norm(mesh.vertices - center_of_mass, axis=1).max())
-    offset = float(np.linalg.norm((planform - center_of_mass)[:2]) / radius)
-    if spin >= thresholds.spin_rad_s:
-        pattern = (
-            "spinning around the seed"
-            if offset >= thresholds.off_centre
-            else "spinning about its own centre"
-        )
-    else:
-        pattern = "oscillating descent" if sway >= thresholds.sway_m_s else "steady descent"
+    """Descent speed, spin, sway, pattern and autorotation of one flight
+    (``center_of_mass`` (3,) in template units, as the mesh)."""
+    motion = tail_motion(traj, criteria)
+    offset = axis_offset(mesh.vertices, center_of_mass)
     return FlightSummary(
-        key, descent, spin, held, sway, offset, pattern, float(traj.position[-1, 2])
+        key,
+        motion.descent_speed,
+        motion.spin_rate,
+        motion.spin_sign_held,
+        motion.lateral_sway,
+        offset,
+        pattern(motion, offset, criteria),
+        autorotates(motion, criteria),
+        float(traj.position[-1, 2]),
     )
 
 
@@ -135,6 +118,7 @@ def run_fidelity(
                     float("nan"),
                     float("nan"),
                     "diverged" if isinstance(exc, SimulationDiverged) else "infeasible",
+                    False,
                     float("nan"),
                     str(exc),
                 )
@@ -160,11 +144,13 @@ def run_fidelity(
 
 
 def _write_summary(out: Path, spec: SimulationSpec, summaries: list[FlightSummary]) -> None:
-    """``summary.json``: the spec, a row per seed so far (diverged ones too), the measured."""
+    """``summary.json``: the spec, the motion criteria, a row per seed so far (diverged ones
+    too), the measured seeds."""
     import json
 
     payload = {
         "spec": spec.model_dump(),
+        "criteria": asdict(DEFAULT_CRITERIA),
         "seeds": [asdict(s) for s in summaries],
         "measured": {
             k: {"descent_speed": v[0], "spin_rate": v[1], "source": v[2]}

@@ -14,6 +14,7 @@ import pytest
 
 from shared.schemas import InitialCondition, SimulationSpec
 from shared.sim import FlightItem, simulate_batch
+from shared.sim.motion import DEFAULT_CRITERIA, spins, tail_motion
 from shared.sim.testing import flat_disk
 from shared.sim.trajectory import Trajectory
 
@@ -24,11 +25,11 @@ if TYPE_CHECKING:
 @pytest.mark.long
 @pytest.mark.xfail(
     strict=True,
-    reason="known gap (docs/fidelity.md §5): at 3 cells a template unit a wing's chord is "
-    "3-6 cells, too few to carry a stalled blade's pressure (a held pinwheel turns from "
-    "driving to braking at 8-10 rad/s, with or without wall shear), and seed70's centre of "
-    "mass sits at mid-span and mid-chord (no leading-edge vein: shape-space seeds name none); "
-    "it glides nut-first (tail |ω_z| ≈ 0.3-1 rad/s)",
+    raises=AssertionError,
+    reason="measured: seed70 glides nut-first, tail |ω_z| 0.3-1 rad/s against the 10 of "
+    "shared.sim.motion; known gap (docs/studies/autorotation.md): at 3 cells a template "
+    "unit a wing's chord is 3-6 cells, too few to carry a stalled blade's pressure, and "
+    "seed70's centre of mass sits at mid-span and mid-chord under the shell masses",
 )
 def test_single_wing_autorotates_and_a_disk_does_not(
     natural_seed: Callable[[str], SeedShape],
@@ -43,11 +44,9 @@ def test_single_wing_autorotates_and_a_disk_does_not(
         spec,
     )
     assert isinstance(wing, Trajectory) and isinstance(disk, Trajectory)
-    tail = slice(-40, None)  # the last 0.2 s
-    wing_spin = np.abs(wing.angular_velocity[tail, 2]).mean()
-    disk_spin = np.abs(disk.angular_velocity[tail, 2]).mean()
-    assert wing_spin > 10.0  # rad/s: autorotation (measured maples: ~100 rad/s)
-    assert disk_spin < 0.1 * wing_spin
+    wing_motion, disk_motion = tail_motion(wing), tail_motion(disk)
+    assert spins(wing_motion)
+    assert disk_motion.spin_rate < 0.1 * wing_motion.spin_rate
 
 
 @pytest.mark.long
@@ -82,7 +81,7 @@ def test_a_wing_with_a_leading_edge_vein_autorotates_led_by_its_heavy_edge() -> 
         tail_spin = np.abs(spin[tail, 2]).mean()
         assert tail_spin >= 0.9 * np.linalg.norm(spin[tail], axis=1).mean()  # about z
     wing_spin = np.abs(plus_x[tail, 2]).mean()
-    assert wing_spin > 10.0  # rad/s
+    assert wing_spin >= DEFAULT_CRITERIA.spin_rad_s
     assert np.abs(disk[tail, 2]).mean() < 0.1 * wing_spin
 
 
@@ -101,17 +100,11 @@ def test_paper_masses_fall_as_far_as_the_public_code(
     assert -flight.position[-1, 2] == pytest.approx(0.35, rel=0.10)
 
 
-AUTOROTATION_SPIN = 10.0
-"""rad/s: the least mean |ω_z| over the last 30 % of a 1-s flight that counts as
-autorotation (issue criterion; measured maples turn at ~100 rad/s)."""
-AUTOROTATION_DESCENT = 1.8
-"""m/s: the fastest mean descent over the same tail that counts as a samara's."""
-
-
 @pytest.mark.slow
 @pytest.mark.xfail(
     strict=True,
-    reason="measured (docs/fidelity.md §6): at the default configuration (shell masses, "
+    raises=AssertionError,
+    reason="measured (docs/studies/mass-models.md): at the default configuration (shell masses, "
     "41³, C = 0) seed70 glides (1.33 m/s, tail |ω_z| 0.9 rad/s, changing sense); no "
     "configuration tried makes 5 of the 7 single wings autorotate: the natural masses on a "
     "1.5x finer lattice make 2 (seed70 15.2 rad/s at 1.53 m/s, seed90 24.4 at 1.79), the "
@@ -123,7 +116,7 @@ def test_a_natural_single_wing_autorotates_at_the_default_configuration(
 ) -> None:
     """seed70 (Securidaca inappendiculata) released from rest at the default
     configuration for 1 s: over the last 0.3 s it spins about the vertical at 10 rad/s or
-    more, never changing sense, and descends at 1.8 m/s or less."""
+    more, never changing sense, and descends at 1.8 m/s or less (``shared.sim.motion``)."""
     from shared.sim import simulate
     from shared.sim.fidelity import summarise
     from shared.sim.masses import mass_model
@@ -133,6 +126,4 @@ def test_a_natural_single_wing_autorotates_at_the_default_configuration(
     flight = simulate(seed.mesh, seed.nut, InitialCondition(), spec)
     center = mass_model(seed.mesh, seed.nut, spec).center / (spec.cells_per_unit * spec.dx)
     summary = summarise("seed70", flight, seed.mesh, center)
-    assert summary.spin_sign_held
-    assert summary.spin_rate >= AUTOROTATION_SPIN
-    assert summary.descent_speed <= AUTOROTATION_DESCENT
+    assert summary.autorotates, summary
