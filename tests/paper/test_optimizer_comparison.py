@@ -86,17 +86,15 @@ def test_a_tiny_comparison_reflies_every_runs_design_under_the_same_alphas(
     report = json.loads(result.stdout)  # type: ignore[attr-defined]
     assert set(report["optimizers"]) == {"zerograds", "random"}
     assert len(report["runs"]) == 4 and all(r["samples"] == 2 for r in report["runs"])
+    # the tiny flights never diverge: every run's design is re-flown in full
     for run in report["runs"]:
         evaluated = run["evaluation"]
-        assert evaluated["flights"] == 2
-        if evaluated["complete"]:
-            assert run["evaluation"]["mean"] is not None
+        assert evaluated["flights"] == 2 and evaluated["complete"], run
+        assert evaluated["mean"] is not None
     for name, row in report["optimizers"].items():
-        means = [r["evaluation"]["mean"] for r in report["runs"] if r["optimizer"] == name]
-        done = sorted(m for m in means if m is not None)
-        assert row["runs_evaluated"] == len(done)
-        if done:
-            assert row["best"] == done[0] and row["worst"] == done[-1]
+        means = sorted(r["evaluation"]["mean"] for r in report["runs"] if r["optimizer"] == name)
+        assert len(means) == 2 and row["runs_evaluated"] == 2
+        assert row["best"] == means[0] and row["worst"] == means[-1]
     assert (out / "comparison.json").is_file() and (out / "comparison.txt").is_file()
     # started again, nothing is flown twice and the report is the same
     result = _cli(*args, "--reflights", "2", "--out", str(out), "--json")

@@ -155,16 +155,22 @@ def test_the_positivity_limiter_leaves_smooth_flow_untouched(kernels: str) -> No
 
     spec = SimulationSpec()
     tau = LatticeUnits.from_spec(spec).tau(spec.viscosity)
-    states = []
-    for limited in (False, True):
-        fluid = make_fluid(16, 1, kernels=kernels, tau=tau, periodic=True, positivity=limited)
-        rho, u, _ = _taylor_green(16, 0.02)
+    rho, u, _ = _taylor_green(16, 0.02)
+    plain, limited = (
+        make_fluid(16, 1, kernels=kernels, tau=tau, periodic=True, positivity=on)
+        for on in (False, True)
+    )
+    for fluid in (plain, limited):
         fluid.set_macroscopic(rho, u)
-        for _ in range(300):
-            fluid.step()
-        states.append((fluid.macroscopic()[1], fluid.second_order()))
-    np.testing.assert_array_equal(states[0][0], states[1][0])
-    np.testing.assert_array_equal(states[0][1], states[1][1])
+    for step in range(300):  # the two in lockstep, compared after each step
+        plain.step()
+        limited.step()
+        for a, b in zip(
+            (*plain.macroscopic(), plain.second_order()),
+            (*limited.macroscopic(), limited.second_order()),
+            strict=True,
+        ):
+            assert np.array_equal(a, b), f"the limiter changed the flow at step {step + 1}"
 
 
 def test_empty_translating_domain_stays_uniform(kernels: str) -> None:

@@ -71,14 +71,29 @@ def held_plate(request: pytest.FixtureRequest) -> np.ndarray:
 
 
 def test_flat_plate_drag_coefficient_is_physical(held_plate: np.ndarray) -> None:
-    speed, area = 0.02, 64.0
-    drag = held_plate[250:, 2].mean()  # past the impulsive start
-    cd = drag / (0.5 * speed**2 * area)
+    cd = _drag_coefficient(held_plate)
     # a broadside flat plate at high Reynolds number: Cd ≈ 1.17 unconfined. This one blocks
     # 11 % of a box whose faces hold the far-field velocity 8 cells away (the flow cannot
     # spread sideways nor the wake recover freely), which raises it; docs/fidelity.md gives
     # the converged value (≈ 2.4)
     assert 1.0 < cd < 3.5
+
+
+def _drag_coefficient(loads: np.ndarray, speed: float = 0.02, area: float = 64.0) -> float:
+    """Cd of the held plate from its loads (steps, 6), past the impulsive start."""
+    return float(loads[250:, 2].mean() / (0.5 * speed**2 * area))
+
+
+def test_the_two_wall_rules_hold_the_plate_measurably_apart() -> None:
+    """The wall rules differ on the held plate (docs/studies/mass-models.md cites it:
+    Cd 2.42 under bounce-back, 2.19 under ``regularised``): the gap is held to 0.1-0.4, so
+    the test fails if the two rules gave the same wall or swapped their order."""
+    cd = {
+        wall: _drag_coefficient(_held_plate_loads("native", 24, 0.02, 500, wall))
+        for wall in WALL_RULES
+    }
+    gap = cd["bounce_back"] - cd["regularised"]
+    assert 0.1 < gap < 0.4, cd
 
 
 def test_mirror_symmetric_plate_gets_no_lateral_force_or_torque(held_plate: np.ndarray) -> None:
