@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 OUT    ?= out/demo
 
-.PHONY: install run demo test test-fast test-long bench bench-lbm bench-gpu lint reliability serve worker clean
+.PHONY: install run demo test test-fast test-long bench bench-lbm bench-gpu lint reliability docs serve worker clean
 
 install: $(STAMP)
 
@@ -66,6 +66,10 @@ lint: install
 	$(BIN)/ruff format --check .
 	$(BIN)/mypy shared services worker api cli
 	$(BIN)/lint-imports --no-cache
+
+# The docs' generated tables (between <!-- table: KIND JSON --> markers), rebuilt from their JSON.
+docs: install
+	$(BIN)/samara report docs
 
 reliability: install
 	$(BIN)/python -m pytest -m "reliability or reliability_smoke" -s tests/reliability

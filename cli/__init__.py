@@ -26,6 +26,7 @@ _TOPICS = (
     "compare",
     "service",
     "tasks",
+    "report",
 )
 """Modules of this package that add commands."""
 

@@ -21,10 +21,10 @@ if TYPE_CHECKING:
 
 
 VEIN_HELP = "+x or -x: give a wing laid along y a leading-edge vein on that edge"
-"""Help of ``--vein`` (see ``SimulationSpec.vein_fraction``, docs/fidelity.md §5)."""
+"""Help of ``--vein`` (see ``SimulationSpec.vein_fraction``, docs/studies/autorotation.md)."""
 
 DEFAULT_VEIN_FRACTION = 0.3
-"""Vein share of ``--vein`` without ``--vein-fraction``: mid-window of docs/fidelity.md §5."""
+"""Vein share of ``--vein`` without ``--vein-fraction``: mid-window of docs/studies/autorotation.md."""
 
 KERNELS_HELP = "the simulator backend: auto, native (C, CPU) or taichi (default: the settings')"
 """Help of ``--kernels`` (``shared.sim.backends``; ``Settings.kernels``, auto by default)."""
@@ -57,7 +57,9 @@ REFINE_HELP = "run the same flight on a lattice K times finer in space and time 
 """Help of ``--refine``: --grid, --steps and --every count cells and steps at the default
 resolution; the run uses K times as many."""
 
-POSITIVITY_HELP = "limit the stress where a distribution would go negative (docs/fidelity.md §6)"
+POSITIVITY_HELP = (
+    "limit the stress where a distribution would go negative (docs/studies/mass-models.md)"
+)
 """Help of ``--positivity`` (``SimulationSpec.positivity``)."""
 
 WALL_HELP = "the wall rule on cut links: bounce_back or regularised (docs/fidelity.md §1)"

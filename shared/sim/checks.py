@@ -17,7 +17,7 @@ class DivergenceLimits:
 
     check_every: int = 50
     """Steps between full-lattice health checks: a blow-up is reported within this many
-    steps of its onset (the issue asks for 100)."""
+    steps of its onset (the divergence test holds it to 100)."""
     density_low: float = 0.5
     """Below this density the lattice has lost its low-Mach regime (expect |δρ| ~ Ma²)."""
     density_high: float = 1.5

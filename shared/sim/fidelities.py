@@ -2,7 +2,7 @@
 
 An optimiser flies every sample on the task's lattice (``optimise``); a design worth
 keeping is flown again on a finer one (``validate``) to see whether what the optimiser
-found survives better physics (docs/fidelity.md §7). A fidelity changes only the lattice:
+found survives better physics (docs/fidelity.md §5). A fidelity changes only the lattice:
 the box, the seed's size, the mass model, the flight's duration and its sampling times stay
 (:meth:`shared.schemas.SimulationSpec.refined`).
 """
@@ -39,7 +39,7 @@ FIDELITIES: dict[str, Fidelity] = {
     ),
 }
 """The named fidelities. ``validate`` is 1.5× rather than 2×: at 1.5× the chord gets the
-cells that turned seed70's dive into autorotation (docs/fidelity.md §6), at a fifth of
+cells that turned seed70's dive into autorotation (docs/studies/mass-models.md), at a fifth of
 2×'s cost (factor⁴: 5× a sample against 16×)."""
 
 VALIDATION = "validate"

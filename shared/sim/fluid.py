@@ -54,7 +54,7 @@ class Fluid(ABC):
         self.n, self.batch, self.tau = int(n), int(batch), float(tau)
         self.smag = float(smagorinsky) ** 2
         self.positivity = bool(positivity)
-        """Apply the positivity limiter in the collision (docs/fidelity.md §6)."""
+        """Apply the positivity limiter in the collision (docs/studies/mass-models.md)."""
         self.wall: WallRule = wall
         """How a pull along a cut link is filled (:data:`shared.sim.lattice.WALL_RULES`)."""
         self.wall_index = WALL_RULES.index(wall)

@@ -25,7 +25,7 @@ REPO = Path(__file__).resolve().parents[2]
 TINY = REPO / "examples" / "tiny.yaml"
 SAMARA = Path(sys.executable).with_name("samara")
 E2E_TIMEOUT_S = 120.0
-"""The issue's bound on the distributed run of the tiny task."""
+"""The acceptance bound on the distributed run of the tiny task (seconds)."""
 
 
 def _needs_stack(job_kind: str) -> None:

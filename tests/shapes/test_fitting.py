@@ -12,7 +12,7 @@ from shared.shapes.shooting import exp_map
 from shared.shapes.varifold import VarifoldKernel, face_measure, mesh_measure, varifold_distance
 
 RECOVERY_TOLERANCE = 0.01
-"""Issue #2: Log* recovers the shape to a mean distance of 1 % of the target's diagonal."""
+"""Acceptance bound: Log* recovers the shape to a mean distance of 1 % of the target's diagonal."""
 
 
 @pytest.mark.slow

@@ -13,13 +13,13 @@ from shared.shapes.mesh_io import load_mesh
 from shared.shapes.shooting import exp_map
 
 REFERENCE_MEAN_DISTANCE = 0.02
-"""Issue #2: seed70's Exp* lies within this mean nearest-point distance of the release's."""
+"""Acceptance bound: seed70's Exp* lies within this mean nearest-point distance of the release's."""
 
 REFERENCE_BBOX_SIDE = 0.07
-"""Issue #2: and its bounding box within this much per side."""
+"""Acceptance bound: and its bounding box within this much per side."""
 
 FLOAT64_AGREEMENT = 1e-4
-"""Issue #2: float32 Exp* agrees with float64 to this (template units, max over vertices)."""
+"""Acceptance bound: float32 Exp* agrees with float64 to this (template units, max over vertices)."""
 
 
 def _natural(seeds_dir: Path, key: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
