@@ -136,7 +136,8 @@ def run_fidelity(
         if log:
             log(
                 f"{key}: descent {summary.descent_speed:.2f} m/s, spin {summary.spin_rate:.1f} "
-                f"rad/s, {summary.pattern} ({traj.diagnostics['mlups']:.1f} MLUPS)"
+                f"rad/s, {summary.pattern}{', autorotates' if summary.autorotates else ''} "
+                f"({traj.diagnostics['mlups']:.1f} MLUPS)"
             )
         _write_summary(out, spec, summaries)
         plot_fidelity(trajectories, summaries, out)  # after each seed: partial results stay usable

@@ -104,8 +104,9 @@ def test_paper_masses_fall_as_far_as_the_public_code(
 @pytest.mark.xfail(
     strict=True,
     raises=AssertionError,
-    reason="measured (docs/studies/mass-models.md): at the default configuration (shell masses, "
-    "41³, C = 0) seed70 glides (1.33 m/s, tail |ω_z| 0.9 rad/s, changing sense); no "
+    reason="measured (docs/data/fidelity/summary.json): at the default configuration (shell "
+    "masses, 41³, C = 0) seed70 glides (1.33 m/s, tail |ω_z| 0.7 rad/s, changing sense), "
+    "short of shared.sim.motion's criterion; in docs/studies/mass-models.md no "
     "configuration tried makes 5 of the 7 single wings autorotate: the natural masses on a "
     "1.5x finer lattice make 2 (seed70 15.2 rad/s at 1.53 m/s, seed90 24.4 at 1.79), the "
     "paper prototype's masses scaled to 41³ make 2 others (seed100, seed120); the paper's own "
