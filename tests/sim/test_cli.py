@@ -297,9 +297,11 @@ def test_study_fidelity_keeps_a_row_for_a_seed_that_cannot_fly(tmp_path: Path) -
     assert result.exit_code == 0, result.output
     (row,) = json.loads(result.stdout)["seeds"]
     assert row["key"] == "single_wing" and row["pattern"] == "infeasible"
-    assert "does not fit" in row["diverged"]
-    (stored,) = json.loads((out / "summary.json").read_text())["seeds"]
+    assert row["autorotates"] is False and "does not fit" in row["diverged"]
+    stored_summary = json.loads((out / "summary.json").read_text())
+    (stored,) = stored_summary["seeds"]
     assert stored["pattern"] == "infeasible"  # the file has the row too
+    assert stored_summary["criteria"]["spin_rad_s"] == 10.0  # the thresholds it was read by
     typo = tmp_path / "typo"
     bad = runner.invoke(app, [*common, "--seeds", "single_wing,disk", "--out", str(typo)])
     assert bad.exit_code == 2 and "has no seed 'disk'" in bad.output
