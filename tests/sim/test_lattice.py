@@ -101,17 +101,61 @@ def test_taylor_green_at_the_flight_settings_decays_at_the_molecular_rate(kernel
     assert rate == pytest.approx(2 * nu * (2 * k**2), rel=0.05)
 
 
+def test_a_uniform_stream_at_the_flight_settings_stays_uniform(kernels: str) -> None:
+    """A stream of 0.1 lattice (5 m/s, a diving seed's far field in the grid that travels
+    with it: Mach 0.17) in a periodic 16³ box at the flight τ, with noise of 1e-4 on ρ and
+    v: the noise must not grow. The regularised rebuild without the third-order
+    non-equilibrium term amplified it about e-fold every 40 steps (3·10⁻² after 600
+    steps, non-finite by 900), the start of the flights' divergences
+    (docs/studies/divergence.md); with it the noise decays."""
+    from shared.schemas import SimulationSpec
+    from shared.sim.fluid import make_fluid
+    from shared.sim.units import LatticeUnits
+
+    spec = SimulationSpec()
+    tau = LatticeUnits.from_spec(spec).tau(spec.viscosity)
+    n = 16
+    stream = 0.1 * np.array([0.8, -0.48, 0.36])  # every off-diagonal stress component
+    rng = np.random.default_rng(0)
+    fluid = make_fluid(n, 1, kernels=kernels, tau=tau, periodic=True)
+    fluid.set_macroscopic(
+        1.0 + 1e-4 * rng.standard_normal((1, n, n, n)),
+        stream + 1e-4 * rng.standard_normal((1, n, n, n, 3)),
+    )
+    for _ in range(1000):
+        fluid.step()
+    rho, v = fluid.macroscopic()
+    assert np.isfinite(v).all()
+    assert np.abs(v - stream).max() < 5e-4  # the initial noise's largest value is 4.6e-4
+    assert np.abs(rho - 1.0).max() < 5e-4
+
+
 def _distributions(fluid: object) -> np.ndarray:
     """(B, n, n, n, 27) f_i rebuilt from the stored moments, as the streaming rebuilds them:
-    the third-order equilibrium at v* plus 4.5 w_i H2(c_i):P."""
+    the third-order equilibrium at v* plus 4.5 w_i (H2(c_i):P + H3(c_i):a3), with the
+    third-order coefficient a3 = sym(v* ⊗ P) of the recursive regularisation, written here
+    with the full tensors (the kernels use its folded form)."""
     rho, v = fluid.macroscopic()  # type: ignore[attr-defined]
     p = fluid.second_order().astype(np.float64)  # type: ignore[attr-defined]
+    v = v.astype(np.float64)
     rows = [[0, 3, 4], [3, 1, 5], [4, 5, 2]]
     stress = p[..., rows]  # (…, 3, 3) symmetric
     c = np.asarray(VELOCITIES, np.float64)
-    h2 = np.einsum("ia,ib->iab", c, c) - np.eye(3) / 3
-    f_neq = 4.5 * np.asarray(WEIGHTS) * np.einsum("iab,...ab->...i", h2, stress)
-    return equilibrium(rho.astype(np.float64), v.astype(np.float64)) + f_neq
+    eye = np.eye(3)
+    h2 = np.einsum("ia,ib->iab", c, c) - eye / 3
+    h3 = np.einsum("ia,ib,ig->iabg", c, c, c) - (
+        np.einsum("ia,bg->iabg", c, eye)
+        + np.einsum("ib,ag->iabg", c, eye)
+        + np.einsum("ig,ab->iabg", c, eye)
+    ) / 3
+    vp = np.einsum("...a,...bg->...abg", v, stress)
+    a3 = vp + np.einsum("...abg->...bga", vp) + np.einsum("...abg->...gab", vp)
+    f_neq = (
+        4.5
+        * np.asarray(WEIGHTS)
+        * (np.einsum("iab,...ab->...i", h2, stress) + np.einsum("iabg,...abg->...i", h3, a3))
+    )
+    return equilibrium(rho.astype(np.float64), v) + f_neq
 
 
 def _shear_layers(fluid: object, speed: float) -> None:
@@ -123,9 +167,10 @@ def _shear_layers(fluid: object, speed: float) -> None:
 
 
 def test_the_positivity_limiter_keeps_every_distribution_non_negative(kernels: str) -> None:
-    """Two velocity jumps of ±0.2 lattice (Mach 0.35) at the flight τ: without the limiter
-    the first collision leaves negative f_i in the jump; with it none, and the stress it
-    takes away damps the layers a little."""
+    """Two velocity jumps of ±0.3 lattice (Mach 0.52) at the flight τ: without the limiter
+    the collisions leave negative f_i in the jump (at ±0.2 the recursively regularised
+    rebuild keeps every f_i positive by itself); with it none, and the stress it takes away
+    damps the layers a little."""
     from shared.schemas import SimulationSpec
     from shared.sim.backends import make_fluid
     from shared.sim.units import LatticeUnits
@@ -135,7 +180,7 @@ def test_the_positivity_limiter_keeps_every_distribution_non_negative(kernels: s
     lowest, fastest = {}, {}
     for limited in (False, True):
         fluid = make_fluid(16, 1, kernels=kernels, tau=tau, periodic=True, positivity=limited)
-        _shear_layers(fluid, 0.2)
+        _shear_layers(fluid, 0.3)
         mins = []
         for _ in range(20):
             fluid.step()

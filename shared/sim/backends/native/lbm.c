@@ -33,7 +33,7 @@
 #else
 #define LANES 8
 #endif
-#define NC 11 /* buffered per cell: ρ, vx, vy, vz, |v|², pxx, pyy, pzz, pxy, pxz, pyz */
+#define NC 15 /* buffered per cell: ρ, vx, vy, vz, |v|², pxx, pyy, pzz, pxy, pxz, pyz, P v*, tr P */
 
 /* The 27 velocities in the order of shared/sim/lattice.py: by |c|₁, then lexicographic. */
 static const int VEL[27][3] = {
@@ -65,19 +65,45 @@ static inline float dot_c(int cx, int cy, int cz, float x, float y, float z) {
     return r;
 }
 
-/* f_i from a cell's moments: third-order Hermite equilibrium plus 4.5 w_i H2(c_i):P. */
-static inline float rebuild(int cx, int cy, int cz, float r, float vx, float vy, float vz,
-                            float v2, float pxx, float pyy, float pzz, float pxy, float pxz,
-                            float pyz) {
-    float e = dot_c(cx, cy, cz, vx, vy, vz);
-    float poly = 1.0f + e * (3.0f + e * (4.5f + 4.5f * e)) - v2 * (1.5f + 4.5f * e);
-    float hp = 4.5f * ((float)(cx * cx) - 1.0f / 3.0f) * pxx +
-               4.5f * ((float)(cy * cy) - 1.0f / 3.0f) * pyy +
-               4.5f * ((float)(cz * cz) - 1.0f / 3.0f) * pzz;
+/* f_i from a cell's moments: the third-order Hermite equilibrium plus the non-equilibrium
+ * part, recursively regularised (Malaspinas 2015): the second-order coefficient P and the
+ * third-order one it implies, a3 = sym(v* ⊗ P) (a3_abg = v_a P_bg + v_b P_ag + v_g P_ab),
+ * whose D3Q27 share 4.5 w_i H3(c_i):a3 is 4.5 w_i (3 e H2(c_i):P − 2 c_i·(P v*)), e = c_i·v*.
+ * Without the a3 term (the plain regularised rebuild) a uniform stream at the flight τ is
+ * linearly unstable from Mach ≈ 0.05 up (docs/studies/divergence.md). (qx, qy, qz) = P v*
+ * and tr = tr P, once per cell: the streaming buffers them with the row. The diagonal of
+ * H2(c):P is written through tr so that each velocity reads as few stored values as it can
+ * (a corner none of P's diagonal, an edge one): the z loop is bound by those reads. */
+static inline float rebuild_q(int cx, int cy, int cz, float r, float vx, float vy, float vz,
+                              float v2, float pxx, float pyy, float pzz, float pxy, float pxz,
+                              float pyz, float qx, float qy, float qz, float tr) {
+    const float e = dot_c(cx, cy, cz, vx, vy, vz);
+    const float poly = 1.0f + e * (3.0f + e * (4.5f + 4.5f * e)) - v2 * (1.5f + 4.5f * e);
+    const int k = abs(cx) + abs(cy) + abs(cz);
+    float d; /* Σ_a c_a² P_aa − tr/3 */
+    if (k == 0)
+        d = -tr / 3.0f;
+    else if (k == 1)
+        d = (cx ? pxx : cy ? pyy : pzz) - tr / 3.0f;
+    else if (k == 2)
+        d = 2.0f * tr / 3.0f - (!cx ? pxx : !cy ? pyy : pzz);
+    else
+        d = 2.0f * tr / 3.0f;
+    float hp = 4.5f * d;
     if (cx && cy) hp += 9.0f * (float)(cx * cy) * pxy;
     if (cx && cz) hp += 9.0f * (float)(cx * cz) * pxz;
     if (cy && cz) hp += 9.0f * (float)(cy * cz) * pyz;
+    hp = hp * (1.0f + 3.0f * e) - 9.0f * dot_c(cx, cy, cz, qx, qy, qz);
     return weight_of(cx, cy, cz) * (r * poly + hp);
+}
+
+/* rebuild_q with P v* computed here (the cut cells' few rebuilds). */
+static inline float rebuild(int cx, int cy, int cz, float r, float vx, float vy, float vz,
+                            float v2, float pxx, float pyy, float pzz, float pxy, float pxz,
+                            float pyz) {
+    return rebuild_q(cx, cy, cz, r, vx, vy, vz, v2, pxx, pyy, pzz, pxy, pxz, pyz,
+                     pxx * vx + pxy * vy + pxz * vz, pxy * vx + pyy * vy + pyz * vz,
+                     pxz * vx + pyz * vy + pzz * vz, pxx + pyy + pzz);
 }
 
 /* m += the shares of f_c and f_−c in the ten raw moments (ρ, j, Π_xx, Π_yy, Π_zz, Π_xy,
@@ -95,13 +121,15 @@ static inline void accumulate_pair(int cx, int cy, int cz, float s, float d, flo
 /* The positivity limiter: the share of the post-collision stress P a cell keeps so that
  * every f_i rebuilt from (ρ, v*, P) stays non-negative (1 wherever that already holds, so
  * resolved flow is untouched to the bit). Conservative and cheap, two bounds instead of 27
- * rebuilds: |4.5 H2(c_i):P| is at most POS_H2 |P| (the largest Frobenius norm of
- * H2 = c c − I/3 is √66/3, at the corners); the third-order equilibrium polynomial of
+ * rebuilds: the non-equilibrium part of rebuild(), 4.5 H2(c_i):P (1 + 3e) − 9 c_i·P·v*,
+ * is at most (POS_H2 (1 + 3s) + POS_H3 s) |P| (the largest Frobenius norm of
+ * H2 = c c − I/3 is √66/3, at the corners; |e| ≤ s); the third-order equilibrium polynomial of
  * e = c_i·v* grows with e below Mach 1, so it is least at e = −s, s = |v*|₁ (the
  * velocity against v* component by component). P is scaled down where the first bound
  * exceeds ρ times the second. Same formulas as _positive_share in Taichi. Kept out of
  * collide(): inside the stream loop its extra arithmetic made gcc give up vectorising. */
 #define POS_H2 12.186058f /* 4.5 · √66 / 3 */
+#define POS_H3 15.588457f /* 9 · √3: |9 c·P·v| ≤ 9 |c| |P| |v|, |v| ≤ s */
 static inline float positive_share(
     float r, float vx, float vy, float vz, float pxx, float pyy, float pzz, float pxy, float pxz,
     float pyz) {
@@ -109,8 +137,9 @@ static inline float positive_share(
     const float poly = 1.0f - s * (3.0f - s * (4.5f - 4.5f * s)) - v2 * (1.5f - 4.5f * s);
     /* comparisons, not fmaxf/fminf: gcc vectorises these (the same results, NaN included) */
     const float room = r * (poly > 0.0f ? poly : 0.0f);
-    float pn = POS_H2 * sqrtf(pxx * pxx + pyy * pyy + pzz * pzz +
-                              2.0f * (pxy * pxy + pxz * pxz + pyz * pyz));
+    float pn = (POS_H2 * (1.0f + 3.0f * s) + POS_H3 * s) *
+               sqrtf(pxx * pxx + pyy * pyy + pzz * pzz +
+                     2.0f * (pxy * pxy + pxz * pxz + pyz * pyz));
     pn = pn > 1e-30f ? pn : 1e-30f;
     const float keep = room / pn;
     return keep < 1.0f ? keep : 1.0f;

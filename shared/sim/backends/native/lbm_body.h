@@ -30,6 +30,18 @@ static void NAME(load_row)(float *dst, const float *s32, const PTYPE *s16, size_
                          dst[3 * w + z] * dst[3 * w + z];
     for (int k = 0; k < 6; k++)
         NAME(widen)(s16 + k * total + base, dst + (5 + k) * w + 1, n, p_inv);
+    {
+        const float *vx = dst + w, *vy = dst + 2 * w, *vz = dst + 3 * w;
+        const float *pxx = dst + 5 * w, *pyy = dst + 6 * w, *pzz = dst + 7 * w;
+        const float *pxy = dst + 8 * w, *pxz = dst + 9 * w, *pyz = dst + 10 * w;
+        float *qx = dst + 11 * w, *qy = dst + 12 * w, *qz = dst + 13 * w, *tr = dst + 14 * w;
+        for (int z = 1; z <= n; z++) {
+            tr[z] = pxx[z] + pyy[z] + pzz[z];
+            qx[z] = pxx[z] * vx[z] + pxy[z] * vy[z] + pxz[z] * vz[z];
+            qy[z] = pxy[z] * vx[z] + pyy[z] * vy[z] + pyz[z] * vz[z];
+            qz[z] = pxz[z] * vx[z] + pyz[z] * vy[z] + pzz[z] * vz[z];
+        }
+    }
     for (int k = 0; k < NC; k++) {
         dst[k * w] = periodic ? dst[k * w + n] : far[k];
         dst[k * w + n + 1] = periodic ? dst[k * w + 1] : far[k];
@@ -76,7 +88,8 @@ int NAME(samara_lbm_stream)(int nb, int n, const float *src32, const PTYPE *src1
             const float gx = -pb[0], gy = -pb[1], gz = -pb[2];
             const float far[NC] = {1.0f, pb[3], pb[4], pb[5],
                                    pb[3] * pb[3] + pb[4] * pb[4] + pb[5] * pb[5],
-                                   0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f};
+                                   0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f,
+                                   0.0f, 0.0f, 0.0f, 0.0f};
             /* ring of rows: slot (a, y' mod 3) holds row (x − 1 + a, y') */
             for (int y = 0; y < n; y++) {
                 for (int yy = (y == 0 ? -1 : y + 1); yy <= y + 1; yy++)
@@ -101,7 +114,7 @@ int NAME(samara_lbm_stream)(int nb, int n, const float *src32, const PTYPE *src1
                          * z + 1 − cz. Opposite velocities go in pairs: their moment shares
                          * are the sum and the difference of the two f, a third fewer adds. */
 #define PULL(cx, cy, cz)                                                                    \
-    rebuild(cx, cy, cz, rows[1 - (cx)][1 - (cy)][z + 1 - (cz)],                             \
+    rebuild_q(cx, cy, cz, rows[1 - (cx)][1 - (cy)][z + 1 - (cz)],                           \
             rows[1 - (cx)][1 - (cy)][z + 1 - (cz) + w],                                     \
             rows[1 - (cx)][1 - (cy)][z + 1 - (cz) + 2 * w],                                 \
             rows[1 - (cx)][1 - (cy)][z + 1 - (cz) + 3 * w],                                 \
@@ -111,7 +124,11 @@ int NAME(samara_lbm_stream)(int nb, int n, const float *src32, const PTYPE *src1
             rows[1 - (cx)][1 - (cy)][z + 1 - (cz) + 7 * w],                                 \
             rows[1 - (cx)][1 - (cy)][z + 1 - (cz) + 8 * w],                                 \
             rows[1 - (cx)][1 - (cy)][z + 1 - (cz) + 9 * w],                                 \
-            rows[1 - (cx)][1 - (cy)][z + 1 - (cz) + 10 * w])
+            rows[1 - (cx)][1 - (cy)][z + 1 - (cz) + 10 * w],                                \
+            rows[1 - (cx)][1 - (cy)][z + 1 - (cz) + 11 * w],                                \
+            rows[1 - (cx)][1 - (cy)][z + 1 - (cz) + 12 * w],                                \
+            rows[1 - (cx)][1 - (cy)][z + 1 - (cz) + 13 * w],                                \
+            rows[1 - (cx)][1 - (cy)][z + 1 - (cz) + 14 * w])
 #define PAIR(cx, cy, cz)                                                                    \
     {                                                                                       \
         const float fp = PULL(cx, cy, cz), fm = PULL(-(cx), -(cy), -(cz));                  \

@@ -60,7 +60,8 @@ def _dot_c(i: ti.template(), x, y, z):
 
 @ti.func
 def _rebuild(i: ti.template(), r, vx, vy, vz, v2, pxx, pyy, pzz, pxy, pxz, pyz):
-    """f_i of a cell from its moments (third-order Hermite; v2 = |v|²)."""
+    """f_i of a cell from its moments: the third-order Hermite equilibrium and the
+    non-equilibrium P with the third-order coefficient it implies (v2 = |v|²)."""
     e = _dot_c(i, vx, vy, vz)
     poly = 1.0 + e * (3.0 + e * (4.5 + 4.5 * e)) - v2 * (1.5 + 4.5 * e)
     hp = (
@@ -74,6 +75,15 @@ def _rebuild(i: ti.template(), r, vx, vy, vz, v2, pxx, pyy, pzz, pxy, pxz, pyz):
         hp += ti.static(_H2_OFF[i][1]) * pxz
     if ti.static(_H2_OFF[i][2] != 0.0):
         hp += ti.static(_H2_OFF[i][2]) * pyz
+    # the third-order non-equilibrium share, recursively regularised (see lbm.c's rebuild):
+    # 4.5 H3(c_i):sym(v ⊗ P) = 4.5 (3 e H2(c_i):P − 2 c_i·P·v)
+    cpv = _dot_c(
+        i,
+        pxx * vx + pxy * vy + pxz * vz,
+        pxy * vx + pyy * vy + pyz * vz,
+        pxz * vx + pyz * vy + pzz * vz,
+    )
+    hp = hp * (1.0 + 3.0 * e) - 9.0 * cpv
     return ti.static(WEIGHTS[i]) * (r * poly + hp)
 
 
@@ -119,19 +129,23 @@ def _accumulate(i: ti.template(), f, m: ti.template()):
 POSITIVITY_H2 = 4.5 * math.sqrt(66.0) / 3.0
 """Bound of |4.5 H2(c_i):P| / |P| over the 27 velocities (the corners' √66/3, times 4.5)."""
 
+POSITIVITY_H3 = 9.0 * math.sqrt(3.0)
+"""Bound of |9 c_i·P·v| / (|P| |v|₁) (|c_i| ≤ √3, |v| ≤ |v|₁): the third-order share."""
+
 
 @ti.func
 def _positive_share(r, vx, vy, vz, p):
     """The share of the post-collision stress ``p`` (xx, yy, zz, xy, xz, yz) a cell keeps
     so that every f_i rebuilt from (ρ, v*, P) stays non-negative: 1 wherever that already
-    holds. Two bounds instead of 27 rebuilds: |4.5 H2(c_i):P| ≤ POSITIVITY_H2 |P|, and the
+    holds. Two bounds instead of 27 rebuilds: the non-equilibrium part of :func:`_rebuild`
+    is at most (POSITIVITY_H2 (1 + 3s) + POSITIVITY_H3 s) |P|, s = |v*|₁, and the
     third-order equilibrium polynomial, increasing in e = c_i·v* below Mach 1, is least at
     e = −|v*|₁."""
     v2 = vx * vx + vy * vy + vz * vz
     s = ti.abs(vx) + ti.abs(vy) + ti.abs(vz)
     poly = 1.0 - s * (3.0 - s * (4.5 - 4.5 * s)) - v2 * (1.5 - 4.5 * s)
     room = r * ti.max(poly, 0.0)
-    pn = POSITIVITY_H2 * ti.sqrt(
+    pn = (POSITIVITY_H2 * (1.0 + 3.0 * s) + POSITIVITY_H3 * s) * ti.sqrt(
         p[0] * p[0] + p[1] * p[1] + p[2] * p[2] + 2.0 * (p[3] * p[3] + p[4] * p[4] + p[5] * p[5])
     )
     keep = 1.0
