@@ -62,7 +62,7 @@ POSITIVITY_HELP = (
 )
 """Help of ``--positivity`` (``SimulationSpec.positivity``)."""
 
-WALL_HELP = "the wall rule on cut links: bounce_back or regularised (docs/fidelity.md §1)"
+WALL_HELP = "the wall rule on cut links: regularised (default) or bounce_back (docs/fidelity.md §1)"
 """Help of ``--wall`` (``SimulationSpec.wall``)."""
 
 FIDELITY_HELP = "a named lattice: optimise (the spec's own) or validate (1.5× finer)"
@@ -138,7 +138,7 @@ def simulate_command(
     mass: str | None = typer.Option(None, "--mass-model", help=MASS_MODEL_HELP),
     prototype: Path | None = typer.Option(None, "--prototype", help=PROTOTYPE_HELP),
     positivity: bool = typer.Option(False, "--positivity", help=POSITIVITY_HELP),
-    wall: str = typer.Option("bounce_back", "--wall", help=WALL_HELP),
+    wall: str | None = typer.Option(None, "--wall", help=WALL_HELP),
     euler: str | None = typer.Option(None, "--euler", help="Euler angles a,b,c (rad)"),
     velocity: str | None = typer.Option(None, "--velocity", help="launch velocity x,y,z (m/s)"),
     angular_momentum: str | None = typer.Option(
@@ -171,7 +171,7 @@ def simulate_command(
                 "vein_fraction": vein_fraction or 0.0,
                 **mass_fields(mass, prototype),
                 "positivity": positivity,
-                "wall": wall,
+                **({} if wall is None else {"wall": wall}),
             },
             context=entry_context(limits=cfg.limits),
         ).refined(factor := refinement(refine, fidelity), cfg.limits)
@@ -336,7 +336,7 @@ def fidelity_command(
     mass: str | None = typer.Option(None, "--mass-model", help=MASS_MODEL_HELP),
     prototype: Path | None = typer.Option(None, "--prototype", help=PROTOTYPE_HELP),
     positivity: bool = typer.Option(False, "--positivity", help=POSITIVITY_HELP),
-    wall: str = typer.Option("bounce_back", "--wall", help=WALL_HELP),
+    wall: str | None = typer.Option(None, "--wall", help=WALL_HELP),
     as_json: bool = typer.Option(False, "--json", help="print one JSON object"),
 ) -> None:
     """The 8 base natural seeds released from rest: descent, spin, motion pattern and
@@ -357,7 +357,7 @@ def fidelity_command(
                 "record_every": max(1, min(50, steps // 20)),
                 **mass_fields(mass, prototype),
                 "positivity": positivity,
-                "wall": wall,
+                **({} if wall is None else {"wall": wall}),
             },
             context=entry_context(limits=cfg.limits),
         ).refined(refinement(refine, fidelity), cfg.limits)

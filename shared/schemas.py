@@ -223,10 +223,11 @@ class SimulationSpec(Contract):
         "docs/fidelity.md §6)",
     )
     wall: WallRule = Field(
-        "bounce_back",
-        description="how a cut link's pull is filled: bounce_back (half-way, moving wall) or "
-        "regularised (the cell's own density and stress at the wall's velocity, the public "
-        "code's rule; docs/fidelity.md §1)",
+        "regularised",
+        description="how a cut link's pull is filled: regularised (the cell's own density and "
+        "stress at the wall's velocity, the public code's rule; the default: bounce-back "
+        "leaves cells in sub-cell creases undamped, docs/studies/divergence.md) or "
+        "bounce_back (half-way, moving wall; docs/fidelity.md §1)",
     )
     mass_model: str = Field(
         "shell",

@@ -128,3 +128,22 @@ def test_a_natural_single_wing_autorotates_at_the_default_configuration(
     center = mass_model(seed.mesh, seed.nut, spec).center / (spec.cells_per_unit * spec.dx)
     summary = summarise("seed70", flight, seed.mesh, center)
     assert summary.autorotates, summary
+
+
+@pytest.mark.long
+def test_seed120_with_the_default_shell_masses_flies_its_whole_second(
+    natural_seed: Callable[[str], SeedShape],
+) -> None:
+    """seed120 (`natural5000`) under the default spec, `shell` masses, released level from
+    rest: it tumbles (|ω_x| ≈ 13 rad/s by 0.45 s), and cells in the creases of its surface,
+    13-20 of their 26 links cut, used to grow an undamped odd-even oscillation under
+    bounce-back until the lattice passed Mach 0.4 at step 4650-5300
+    (docs/studies/divergence.md). It must fly all 10,000 steps, every cell below the limit."""
+    from shared.sim import simulate
+
+    seed = natural_seed("seed120")
+    spec = SimulationSpec(steps=10_000, record_every=100)
+    flight = simulate(seed.mesh, seed.nut, InitialCondition(), spec)
+    assert flight.diagnostics["steps"] == 10_000
+    assert flight.diagnostics["max_mach"] < spec.mach_limit
+    assert np.isfinite(flight.position).all()

@@ -143,11 +143,15 @@ def _distributions(fluid: object) -> np.ndarray:
     c = np.asarray(VELOCITIES, np.float64)
     eye = np.eye(3)
     h2 = np.einsum("ia,ib->iab", c, c) - eye / 3
-    h3 = np.einsum("ia,ib,ig->iabg", c, c, c) - (
-        np.einsum("ia,bg->iabg", c, eye)
-        + np.einsum("ib,ag->iabg", c, eye)
-        + np.einsum("ig,ab->iabg", c, eye)
-    ) / 3
+    h3 = (
+        np.einsum("ia,ib,ig->iabg", c, c, c)
+        - (
+            np.einsum("ia,bg->iabg", c, eye)
+            + np.einsum("ib,ag->iabg", c, eye)
+            + np.einsum("ig,ab->iabg", c, eye)
+        )
+        / 3
+    )
     vp = np.einsum("...a,...bg->...abg", v, stress)
     a3 = vp + np.einsum("...abg->...bga", vp) + np.einsum("...abg->...gab", vp)
     f_neq = (
