@@ -109,7 +109,7 @@ def test_a_uniform_stream_at_the_flight_settings_stays_uniform(kernels: str) -> 
     steps, non-finite by 900), the start of the flights' divergences
     (docs/studies/divergence.md); with it the noise decays."""
     from shared.schemas import SimulationSpec
-    from shared.sim.fluid import make_fluid
+    from shared.sim.backends import make_fluid
     from shared.sim.units import LatticeUnits
 
     spec = SimulationSpec()

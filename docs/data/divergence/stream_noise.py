@@ -11,7 +11,7 @@ import sys
 import numpy as np
 
 from shared.schemas import SimulationSpec
-from shared.sim.fluid import make_fluid
+from shared.sim.backends import make_fluid
 from shared.sim.units import LatticeUnits
 
 label = sys.argv[1]
