@@ -73,12 +73,14 @@ def test_simulate_refined_flies_the_same_time_on_a_finer_lattice(tmp_path: Path)
     flights = {}
     for refine in ("1", "2"):
         out = tmp_path / f"t{refine}.npz"
-        common = ["simulate", "--mesh", str(mesh), "--steps", "20", "--grid", "14"]
+        # 40 steps: over the first 20-25 steps of a release from rest the start-up pressure
+        # wave pushes the disk down a little faster than free fall, under either wall rule
+        common = ["simulate", "--mesh", str(mesh), "--steps", "40", "--grid", "14"]
         result = runner.invoke(app, [*common, "--refine", refine, "--out", str(out), "--json"])
         assert result.exit_code == 0, result.output
         flights[refine] = (json.loads(result.stdout), Trajectory.load_npz(out))
     (coarse, coarse_traj), (fine, fine_traj) = flights["1"], flights["2"]
-    assert (coarse["steps"], fine["steps"]) == (20, 40)
+    assert (coarse["steps"], fine["steps"]) == (40, 80)
     np.testing.assert_allclose(fine_traj.t, coarse_traj.t)  # the same sampling times
     free_fall = -0.5 * 9.8 * coarse_traj.t[-1] ** 2
     for traj in (coarse_traj, fine_traj):
