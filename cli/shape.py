@@ -191,8 +191,9 @@ def run_fit(
     """
     from dataclasses import replace
 
+    from shared.shapes.fit_settings import UNSEEN
     from shared.shapes.fit_target import check_fit_target
-    from shared.shapes.fitting import UNSEEN, fit_momentum
+    from shared.shapes.fitting import fit_momentum
 
     if not np.isfinite(data_weight) or data_weight <= 0:
         raise InvalidInput(f"--data-weight must be a positive number, got {data_weight}")

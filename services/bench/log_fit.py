@@ -16,7 +16,8 @@ from collections.abc import Callable
 from dataclasses import replace
 from typing import Any
 
-from shared.shapes.fitting import UNSEEN, FitSettings, fit_momentum
+from shared.shapes.fit_settings import UNSEEN, FitSettings
+from shared.shapes.fitting import fit_momentum
 from shared.shapes.library import SeedLibrary
 from shared.shapes.log_protocol import ProtocolTarget, protocol_targets
 

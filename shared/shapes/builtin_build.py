@@ -12,7 +12,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from shared.shapes.fitting import FitResult, FitSettings, fit_momentum
+from shared.shapes.fit_settings import FitResult, FitSettings
+from shared.shapes.fitting import fit_momentum
 from shared.shapes.library import write_library
 from shared.shapes.template import disk_template
 

@@ -7,7 +7,8 @@ import pytest
 from shapes_support import smooth_momentum
 
 from shared.errors import InvalidInput
-from shared.shapes.fitting import FitSettings, fit_momentum
+from shared.shapes.fit_settings import FitSettings
+from shared.shapes.fitting import fit_momentum
 from shared.shapes.shooting import exp_map
 from shared.shapes.varifold import VarifoldKernel, face_measure, mesh_measure, varifold_distance
 
@@ -128,7 +129,7 @@ def test_log_starts_from_the_nearest_library_blend(small_template) -> None:
 
 @pytest.mark.slow
 def test_log_fits_a_withheld_natural_seed_the_same_twice(seeds_dir) -> None:
-    from shared.shapes.fitting import FROM_LIBRARY
+    from shared.shapes.fit_settings import FROM_LIBRARY
     from shared.shapes.library import load_library
 
     lib = load_library("natural5000", [seeds_dir])

@@ -15,7 +15,8 @@ from typer.testing import CliRunner
 from cli import _assemble
 from cli.apps import app
 from shared.errors import InvalidInput, LibraryError
-from shared.shapes.fitting import UNSEEN, fit_momentum
+from shared.shapes.fit_settings import UNSEEN
+from shared.shapes.fitting import fit_momentum
 from shared.shapes.library import add_seed, load_fits, load_library, write_library
 from shared.shapes.log_protocol import (
     kinetic_energy,
