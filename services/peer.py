@@ -28,13 +28,8 @@ from typing import Any
 import numpy as np
 
 from shared.errors import InvalidInput
+from shared.sim.motion import TailMotion, autorotates
 from shared.sim.trajectory import TAIL_FRACTION
-
-AUTOROTATION_SPIN = 10.0
-"""rad/s: the least mean |ω_z| over the tail that counts as autorotation (the criterion
-docs/fidelity.md §6 states; measured maples turn at ~100 rad/s)."""
-AUTOROTATION_DESCENT = 1.8
-"""m/s: the fastest mean descent over the tail that counts as a samara's."""
 
 SAMPLE_DIGITS = 6
 """Significant digits kept in the recorded samples (float32 solvers: about 7 are real)."""
@@ -66,11 +61,14 @@ class TailSummary:
 
     @property
     def autorotates(self) -> bool:
-        return (
-            self.spin_sign_held
-            and self.spin_rad_s >= AUTOROTATION_SPIN
-            and self.descent_m_s <= AUTOROTATION_DESCENT
+        """:mod:`shared.sim.motion`'s criterion on this tail (the sway plays no part in it)."""
+        motion = TailMotion(
+            descent_speed=self.descent_m_s,
+            spin_rate=self.spin_rad_s,
+            spin_sign_held=self.spin_sign_held,
+            lateral_sway=0.0,
         )
+        return autorotates(motion)
 
 
 def coning_angles(rotation: np.ndarray, vertices: np.ndarray, nut: np.ndarray) -> np.ndarray:

@@ -214,13 +214,13 @@ class SimulationSpec(Contract):
         ge=0,
         le=1,
         description="Smagorinsky constant of the lattice's subgrid eddy viscosity (0: none, "
-        "the molecular viscosity everywhere; docs/fidelity.md §6)",
+        "the molecular viscosity everywhere; docs/studies/mass-models.md)",
     )
     positivity: bool = Field(
         False,
         description="positivity limiter: scale a cell's non-equilibrium stress down where a "
         "distribution rebuilt from it would be negative (no effect where none would be; "
-        "docs/fidelity.md §6)",
+        "docs/studies/mass-models.md)",
     )
     wall: WallRule = Field(
         "regularised",

@@ -10,7 +10,7 @@ D3Q27 lattices with the same collision, but samara's default wall rule is half-w
 moving-wall bounce-back and the public code's rebuilds a cut link's population from the
 cell's own stress (samara's ``wall: regularised``). samara's two rules are equally valid
 discretisations of the no-slip wall, and on seed30's spin-up they differ by 7 % in tail
-spin and 2 % in drop (docs/fidelity.md §6); a comparison cannot ask two solvers to agree
+spin and 2 % in drop (docs/studies/mass-models.md); a comparison cannot ask two solvers to agree
 more closely than one solver's two wall rules agree with each other, so spin and drop are
 held to 10 %, the heights at fixed times to 10 % of the drop so far.
 """
