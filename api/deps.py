@@ -13,7 +13,7 @@ from services.executors import Executor
 from services.shapes import ShapeService
 from shared.config import Settings
 from shared.errors import Unauthorized
-from shared.store import Store, tokens
+from shared.store import Store, tasks, tokens
 
 
 @dataclass
@@ -48,3 +48,15 @@ def current_owner(
 
 ServicesDep = Annotated[Services, Depends(get_services)]
 OwnerDep = Annotated[str, Depends(current_owner)]
+
+
+def owned_task(task_id: str, services: ServicesDep, owner: OwnerDep) -> str:
+    """The path's task id once the caller is known to own it (404 otherwise). A route that
+    takes a body depends on it so that ownership is settled before the body is validated:
+    another owner's task answers 404 to any body, never a 422 that says it exists."""
+    with services.store.reader() as s:
+        tasks.get_task(s, task_id, owner)
+    return task_id
+
+
+OwnedTaskDep = Annotated[str, Depends(owned_task)]

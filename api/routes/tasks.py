@@ -7,7 +7,7 @@ from typing import Literal
 
 from fastapi import APIRouter, Query, status
 
-from api.deps import OwnerDep, ServicesDep
+from api.deps import OwnedTaskDep, OwnerDep, ServicesDep
 from api.schemas import IterationPoint, Page, TaskCreate, TaskCreated, TaskHistory, TaskPublic
 from services.submission import submit_task
 from shared.schemas import FINAL_SAMPLE_STATUSES, TaskEvaluation, TaskStatus
@@ -63,7 +63,7 @@ def act_on_task(
 
 @router.put("/{task_id}/evaluation", response_model=TaskPublic)
 def put_evaluation(
-    task_id: str, body: TaskEvaluation, services: ServicesDep, owner: OwnerDep
+    task_id: OwnedTaskDep, body: TaskEvaluation, services: ServicesDep, owner: OwnerDep
 ) -> TaskPublic:
     """Keep a study's evaluation of a final task (409 while it runs): each design's mean
     and spread over the re-flights and the optimised design's paired verdicts; the

@@ -32,6 +32,10 @@ STATE_FORMAT = 1
 _UNFINGERPRINTED = ("name", "max_failures")
 """TaskSpec fields a state may be restored under when they changed (they steer nothing)."""
 
+_NEWER_THAN_FULL_DIGEST = {"loss_form": "instant"}
+"""TaskSpec fields added since states carried the whole-dump digest, with their defaults: a
+spec at these values digests as it did before they existed."""
+
 
 @dataclass
 class Point:
@@ -83,6 +87,10 @@ def spec_fingerprint(spec: TaskSpec, *, with_defaults: bool = False) -> str:
     data = spec.model_dump(mode="json", exclude_defaults=not with_defaults)
     for name in _UNFINGERPRINTED:
         data.pop(name, None)
+    if with_defaults:
+        for name, default in _NEWER_THAN_FULL_DIGEST.items():
+            if data.get(name) == default:
+                del data[name]
     optimizer = data.get("optimizer", {})
     own = optimizer.pop("options", {})
     if with_defaults:  # the flat model named every option, whichever the kind read
