@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 OUT    ?= out/demo
 
-.PHONY: install run demo test test-fast test-long bench bench-lbm bench-gpu lint reliability docs serve worker clean
+.PHONY: install run demo test test-fast test-long test-protocol bench bench-lbm bench-gpu lint reliability docs serve worker clean
 
 install: $(STAMP)
 
@@ -42,6 +42,11 @@ test-fast: install
 # Minutes-long physics checks (the 1 s autorotation flight on 41³); not in `make test`.
 test-long: install
 	$(BIN)/python -m pytest -m long
+
+# The whole Log* protocol (every species withheld in turn, five random shapes, two remeshed):
+# half an hour on 2 cores; docs/studies/log-fit.md.
+test-protocol: install
+	$(BIN)/python -m pytest -m protocol tests/shapes/test_log_protocol.py
 
 bench: install
 	$(BIN)/samara bench shoot --json
