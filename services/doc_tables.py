@@ -1,7 +1,8 @@
 """The docs' tables, generated from the committed JSON they report.
 
 A table in a markdown page sits between two marker comments that name its kind and its
-JSON (a path from the repository root)::
+JSON (a path from the repository root; for a kind that reads a folder of records, the
+folder)::
 
     <!-- table: paper-evaluation docs/results/spin-9.2.json -->
     | design | ... |
@@ -23,6 +24,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from services import peer
 from shared.errors import InvalidInput
 
 BLOCK = re.compile(
@@ -82,10 +84,28 @@ LOSS_LABELS: dict[str, tuple[str, int]] = {
 """Per experiment: what its loss measures (a column header) and the decimals shown."""
 
 
+STEADY_LOSS_LABELS: dict[str, tuple[str, int]] = {
+    "descent": ("m/s lost over the tail", 3),
+    "spin": ("−mean \\|ω_z\\| over the tail, rad/s", 2),
+    "distance": ("m, means over the tail", 3),
+    "fabrication": ("−mean \\|ω_z\\| over the tail, rad/s", 2),
+}
+"""The same for the steady form of each loss (a study of the ``samara`` column)."""
+
+
+def _loss_label(report: dict[str, Any]) -> tuple[str, int]:
+    """What a study's loss measures: the column's form of it (a study that names no column
+    predates the steady form and flew the paper's)."""
+    from services.paper.experiments import get_column
+
+    steady = "column" in report and get_column(report["column"]).loss_form == "steady"
+    return (STEADY_LOSS_LABELS if steady else LOSS_LABELS)[report["experiment"]]
+
+
 def paper_evaluation(report: dict[str, Any]) -> str:
     """A paper study's re-evaluation (its ``study.json``): each design's mean loss and spread
     over the same re-flights and how many finished; the optimised design with its blend."""
-    label, digits = LOSS_LABELS[report["experiment"]]
+    label, digits = _loss_label(report)
     designs = report["evaluation"]["designs"]
     start = designs["start"]
     start_key = _blend(start["weights"])
@@ -114,7 +134,7 @@ def paper_evaluation(report: dict[str, Any]) -> str:
 def paper_validation(report: dict[str, Any]) -> str:
     """A paper study's validation (``study.json``'s ``validation``): the designs flown again
     on the finer fidelity under the first of the same α."""
-    label, digits = LOSS_LABELS[report["experiment"]]
+    label, digits = _loss_label(report)
     check = report["validation"]
     grid, flights = check["lattice"]["grid"], check["reflights"]
     rows: list[tuple[object, ...]] = []
@@ -135,6 +155,54 @@ def paper_validation(report: dict[str, Any]) -> str:
         f"mean loss at {grid}³ ({label}, {flights} flights)",
         "spread (std)",
         "flights done",
+    )
+    return _table(header, rows)
+
+
+_SUPERSCRIPT = str.maketrans("-0123456789", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹")
+
+
+def _p_value(p: float | None) -> str:
+    """``3 × 10⁻⁷``: a p-value to one significant figure; ``–`` where there is none."""
+    if p is None or not math.isfinite(p):
+        return "–"
+    if p >= 0.01:
+        return f"{p:.2f}"
+    mantissa, exponent = f"{p:.0e}".split("e")
+    return f"{mantissa} × 10{str(int(exponent)).translate(_SUPERSCRIPT)}"
+
+
+def _percent(x: float | None) -> str:
+    return "–" if x is None else _number(100 * x, 1) + " %"
+
+
+def paper_comparison(report: dict[str, Any]) -> str:
+    """A paper study's paired comparison (``study.json``'s ``comparison``): the optimised
+    design against the best base and against the start over the launches both finished."""
+    comparison = report["comparison"]
+    rows: list[tuple[object, ...]] = []
+    for name, c in (
+        (f"the best base ({comparison['best_base']})", comparison),
+        ("the start", comparison["start"]),
+    ):
+        low, high = c["ci95"] if c["ci95"] is not None else (None, None)
+        rows.append(
+            (
+                name,
+                c["pairs"],
+                _percent(c["relative_change"]),
+                f"{_percent(low)} to {_percent(high)}",
+                _p_value(c["p_value"]),
+                f"**{c['verdict']}**",
+            )
+        )
+    header = (
+        "optimised against",
+        "shared launches",
+        "mean paired change",
+        "95 % interval",
+        "p (paired t)",
+        "verdict",
     )
     return _table(header, rows)
 
@@ -215,13 +283,50 @@ def fidelity_study(summary: dict[str, Any]) -> str:
     return _table(header, rows)
 
 
+def _read_json(source: Path) -> Any:
+    return json.loads(source.read_text())
+
+
+def divergence_sweep(sweep: dict[str, Any]) -> str:
+    """``docs/data/divergence/collect.py``'s ``sweep.json``: each flight of the sweep, its
+    outcome, the steps it ran, the highest lattice Mach number, and its tail's descent and
+    mean |ω_z| where it flew."""
+    rows: list[tuple[object, ...]] = []
+    for f in sweep["flights"]:
+        flew = f["outcome"] == "flew"
+        outcome = "flew" if flew else f"{f['outcome']}: {f.get('message') or ''}".strip(": ")
+        rows.append(
+            (
+                f"`{f['mass_model']}`",
+                f["seed"],
+                outcome.replace("|", "\\|"),
+                f.get("steps", "–"),
+                _number(f.get("max_mach"), 3),
+                _number(f.get("descent"), 2),
+                _number(f.get("spin"), 1),
+            )
+        )
+    header = (
+        "mass model",
+        "seed",
+        "outcome",
+        "steps",
+        "highest lattice Mach",
+        "descent (m/s)",
+        "mean abs ω_z over the tail (rad/s)",
+    )
+    return _table(header, rows)
+
+
 @dataclass(frozen=True)
 class TableKind:
     """One kind of generated table: what it is made from and how."""
 
     name: str
     source: str
-    render: Callable[[dict[str, Any]], str]
+    render: Callable[[Any], str]
+    read: Callable[[Path], Any] = _read_json
+    """What the marker's path holds, as the renderer takes it (one JSON file by default)."""
 
 
 TABLE_KINDS: dict[str, TableKind] = {
@@ -229,8 +334,16 @@ TABLE_KINDS: dict[str, TableKind] = {
     for k in (
         TableKind("paper-evaluation", "a paper study's study.json", paper_evaluation),
         TableKind("paper-validation", "a paper study's study.json", paper_validation),
+        TableKind("paper-comparison", "a paper study's study.json", paper_comparison),
         TableKind("optimizers", "samara study optimizers' report", optimiser_comparison),
         TableKind("fidelity", "samara study fidelity's summary.json", fidelity_study),
+        TableKind("divergence-sweep", "docs/data/divergence/collect.py's JSON", divergence_sweep),
+        TableKind(
+            "peer",
+            "tools/peer/run.py's folder of flight records",
+            peer.peer_tables,
+            read=peer.load_peer_folder,
+        ),
     )
 }
 """The registry of table kinds a marker may name."""
@@ -240,12 +353,12 @@ TABLE_KINDS: dict[str, TableKind] = {
 
 
 def render(kind: str, source: Path) -> str:
-    """The table of ``kind`` from the JSON file ``source``. InvalidInput for an unknown kind,
-    a missing or unreadable file."""
+    """The table of ``kind`` from ``source`` (its JSON file or folder). InvalidInput for an
+    unknown kind, a missing or unreadable source."""
     if kind not in TABLE_KINDS:
         raise InvalidInput(f"unknown table kind {kind!r}; known: {', '.join(TABLE_KINDS)}")
     try:
-        data = json.loads(source.read_text())
+        data = TABLE_KINDS[kind].read(source)
     except (OSError, ValueError) as exc:
         raise InvalidInput(f"table {kind!r}: cannot read {source}: {exc}") from exc
     return TABLE_KINDS[kind].render(data)

@@ -21,7 +21,10 @@ def test_every_generated_table_in_the_docs_is_what_its_json_gives() -> None:
     )
 
 
-@pytest.mark.parametrize(("page", "least"), [("docs/results.md", 7), ("docs/fidelity.md", 1)])
+@pytest.mark.parametrize(
+    ("page", "least"),
+    [("docs/results.md", 7), ("docs/fidelity.md", 1), ("docs/studies/peer.md", 1)],
+)
 def test_the_result_pages_carry_generated_tables(page: str, least: int) -> None:
     found = blocks(ROOT / page, ROOT)
     assert len(found) >= least and {b.kind for b in found} <= set(TABLE_KINDS)
@@ -52,6 +55,27 @@ def test_a_json_that_changes_makes_its_table_stale(tmp_path: Path) -> None:
     report.write_text(report.read_text().replace("-3.7075668917702163", "-3.8075668917702163"))
     (behind,) = stale(root)
     assert behind.kind == "optimizers" and "−3.808" in behind.generated
+
+
+def test_the_peer_block_grows_with_the_records_of_a_new_solver_folder(tmp_path: Path) -> None:
+    root = _copy(tmp_path)
+    peer = root / "docs" / "data" / "peer"
+    (peer / "samara-positivity").mkdir()
+    shutil.copy(peer / "samara" / "seed30.json", peer / "samara-positivity" / "seed30.json")
+    (behind,) = stale(root)
+    assert behind.kind == "peer" and behind.source == "docs/data/peer"
+    assert "samara with the positivity limiter on the same meshes:" in behind.generated
+    assert "seed30 over time (samara with the positivity limiter):" in behind.generated
+
+
+def test_a_peer_folder_without_public_code_records_or_with_a_stray_json_is_refused(
+    tmp_path: Path,
+) -> None:
+    with pytest.raises(InvalidInput, match="no flight record of the public code"):
+        render("peer", tmp_path)
+    (tmp_path / "summary.json").write_text('{"seeds": []}')
+    with pytest.raises(InvalidInput, match="not a flight record"):
+        render("peer", tmp_path)
 
 
 def test_an_unknown_kind_or_a_missing_file_is_refused(tmp_path: Path) -> None:

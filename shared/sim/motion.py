@@ -85,16 +85,24 @@ class TailMotion:
     """Norm of the standard deviations of v_x and v_y, m/s."""
 
 
+def motion_of(velocity: np.ndarray, angular_velocity: np.ndarray) -> TailMotion:
+    """The mean motion of a tail's samples: ``velocity`` (n, 3) m/s and ``angular_velocity``
+    (n, 3) rad/s, world frame, z up. Every reader of a flight's tail (a trajectory here, a
+    recorded flight of another solver in ``services.peer``) takes its figures from this."""
+    velocity = np.asarray(velocity, np.float64)
+    spin_z = np.asarray(angular_velocity, np.float64)[:, 2]
+    return TailMotion(
+        descent_speed=float(-velocity[:, 2].mean()),
+        spin_rate=float(np.abs(spin_z).mean()),
+        spin_sign_held=bool(np.all(spin_z > 0) or np.all(spin_z < 0)),
+        lateral_sway=float(np.linalg.norm(velocity[:, :2].std(axis=0))),
+    )
+
+
 def tail_motion(traj: Trajectory, criteria: MotionCriteria = DEFAULT_CRITERIA) -> TailMotion:
     """The mean motion over the last ``criteria.tail_fraction`` of ``traj``."""
     tail = traj.tail(criteria.tail_fraction)
-    spin_z = traj.angular_velocity[tail, 2]
-    return TailMotion(
-        descent_speed=float(-traj.velocity[tail, 2].mean()),
-        spin_rate=float(np.abs(spin_z).mean()),
-        spin_sign_held=bool(np.all(spin_z > 0) or np.all(spin_z < 0)),
-        lateral_sway=float(np.linalg.norm(traj.velocity[tail, :2].std(axis=0))),
-    )
+    return motion_of(traj.velocity[tail], traj.angular_velocity[tail])
 
 
 def spins(motion: TailMotion, criteria: MotionCriteria = DEFAULT_CRITERIA) -> bool:

@@ -6,19 +6,21 @@ The public code's flights are recorded in ``docs/data/peer/<key>.json`` by
 the two through the same summary (``services.peer.summarise_flight``).
 
 Tolerances. The two solvers are two discretisations of one model: both are moment-based
-D3Q27 lattices with the same collision, but samara's default wall rule is half-way
-moving-wall bounce-back and the public code's rebuilds a cut link's population from the
-cell's own stress (samara's ``wall: regularised``). samara's two rules are equally valid
-discretisations of the no-slip wall, and on seed30's spin-up they differ by 7 % in tail
-spin and 2 % in drop (docs/studies/mass-models.md); a comparison cannot ask two solvers to agree
-more closely than one solver's two wall rules agree with each other, so spin and drop are
-held to 10 %, the heights at fixed times to 10 % of the drop so far.
+D3Q27 lattices with the same collision and, by default, the same wall rule (a cut link's
+population rebuilt from the cell's own stress, samara's ``wall: regularised``). samara's
+other rule, half-way moving-wall bounce-back, is an equally valid discretisation of the
+no-slip wall, and on seed30's spin-up the two differ by 7 % in tail spin and 2 % in drop
+(``docs/data/peer/samara*/seed30.json``, the differences table of docs/studies/peer.md); a
+comparison cannot ask two solvers to agree more closely than one solver's two wall rules
+agree with each other, so spin and drop are held to 10 %, the heights at fixed times to
+10 % of the drop so far.
 """
 
 from __future__ import annotations
 
 import json
 from collections.abc import Callable
+from dataclasses import fields
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -26,10 +28,11 @@ import numpy as np
 import pytest
 
 from services.peer import (
+    SAMARA_FOLDERS,
+    TailSummary,
     coning_angles,
-    load_records,
+    load_peer_folder,
     record_summary,
-    render_page,
     sample_at,
     summarise_flight,
 )
@@ -41,7 +44,6 @@ if TYPE_CHECKING:
 
 ROOT = Path(__file__).resolve().parents[2]
 PEER = ROOT / "docs" / "data" / "peer"
-PAGE = ROOT / "docs" / "studies" / "peer.md"
 SOLVER_SPREAD = 0.10
 """Relative tolerance between the solvers (module docstring)."""
 
@@ -67,13 +69,14 @@ def _samara_summary(seed: SeedShape, flight: Trajectory):  # type: ignore[no-unt
 
 
 def test_the_summary_reads_the_last_30_percent_by_time_and_the_coning_by_the_tip() -> None:
-    """A flight that turns at +2 rad/s, then at −12 rad/s from 0.7 s on: the tail is the
-    spin of one sense, whether or not the record starts at t = 0; a shape tilted tip-up by
-    30° about x cones at +30°."""
+    """A flight that turns at +2 rad/s, then at −12 rad/s from 0.7 s on, swaying along x at
+    ±0.2 m/s: the tail is the spin of one sense, whether or not the record starts at t = 0,
+    with the sway's standard deviation; a shape tilted tip-up by 30° about x cones at +30°."""
     t = np.linspace(0.0, 1.0, 101)
     omega = np.zeros((101, 3))
     omega[:, 2] = np.where(t >= 0.7 - 1e-9, -12.0, 2.0)
     velocity = np.tile([0.0, 0.0, -1.5], (101, 1))
+    velocity[:, 0] = 0.2 * (-1.0) ** np.arange(101)  # std 0.2 over any even or odd count
     position = np.cumsum(velocity * 0.01, axis=0) - velocity[0] * 0.01
     vertices = np.array([[0.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.2, 0.3, 0.0]])
     a = np.radians(30.0)
@@ -86,36 +89,50 @@ def test_the_summary_reads_the_last_30_percent_by_time_and_the_coning_by_the_tip
         )
         assert s.spin_rad_s == pytest.approx(12.0) and s.spin_sign == -1 and s.spin_sign_held
         assert s.descent_m_s == pytest.approx(1.5) and s.drop_m == pytest.approx(1.5)
+        assert s.lateral_sway_m_s == pytest.approx(0.2, rel=0.01)
         assert s.autorotates  # 12 rad/s of one sense, 1.5 m/s down
     omega[-1, 2] = 3.0
     s = summarise_flight(t, position, velocity, omega, coning)
     assert not s.spin_sign_held and s.spin_sign == 0 and not s.autorotates
 
 
+def _summary_is_its_samples(key: str, record: dict[str, Any]) -> None:
+    recomputed = record_summary(record)
+    assert set(record["summary"]) == {f.name for f in fields(TailSummary)} | {"autorotates"}
+    for name, value in record["summary"].items():
+        if name == "autorotates":
+            assert value == recomputed.autorotates, key
+        else:
+            assert getattr(recomputed, name) == pytest.approx(value, rel=1e-9), (key, name)
+
+
 def test_every_peer_record_is_whole_and_its_summary_is_its_samples() -> None:
-    """Each record names the public code's commit and the versions it ran on, the settings,
-    and carries samples from which its summary recomputes exactly."""
-    records = load_records(PEER)
-    assert "seed30" in records  # the spin-up the default suite compares
-    for key, record in records.items():
+    """Each record of the public code names its commit and the versions it ran on, the
+    settings, and carries samples from which its summary recomputes exactly; so does each of
+    samara's, which names its commit and its SimulationSpec (wall rule and limiter as its
+    folder says)."""
+    folders = load_peer_folder(PEER)
+    assert "seed30" in folders[""]  # the spin-up the default suite compares
+    for key, record in folders[""].items():
         assert record["solver"] == "public code"
         versions = record["versions"]
         assert len(versions["public_code_commit"]) == 40
         assert versions["taichi"] and versions["numpy"]
         assert record["settings"]["grid"] == 41 and record["settings"]["nut_fraction"] == 0.3
-        recomputed = record_summary(record)
-        for name, value in record["summary"].items():
-            if name == "autorotates":
-                assert value == recomputed.autorotates, key
-            else:
-                assert getattr(recomputed, name) == pytest.approx(value, rel=1e-9), (key, name)
+        _summary_is_its_samples(key, record)
         t = np.asarray(record["samples"]["t"])
         assert t[-1] == pytest.approx(record["steps"] * record["settings"]["dt_s"])
-
-
-def test_the_peer_page_table_is_the_one_its_records_give() -> None:
-    page = PAGE.read_text()
-    assert render_page(page, PEER) == page
+    wall = {"samara": "regularised", "samara-bounce-back": "bounce_back"}
+    for sub, records in folders.items():
+        for key, record in records.items() if sub else ():
+            assert record["solver"] == dict(SAMARA_FOLDERS)[sub]
+            assert len(record["versions"]["samara_commit"]) == 40
+            spec = record["settings"]
+            assert spec["mass_model"] == "paper" and spec["grid"] == 41
+            assert spec["positivity"] == (sub == "samara-positivity")
+            assert sub not in wall or spec["wall"] == wall[sub]
+            if "refused" not in record:
+                _summary_is_its_samples(f"{sub}/{key}", record)
 
 
 @pytest.mark.slow

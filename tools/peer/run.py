@@ -12,12 +12,13 @@ unfolding), written to ``WORK/<key>.ply`` and flown from rest, level, with the p
 own masses (30 % of 0.5 g at the origin of the shape's coordinates, the rest on the vertices).
 A flight whose record exists in ``--out`` is skipped, and a finished public-code run in
 ``WORK`` is reused when it flew the same mesh (its SHA-256) for the same steps, so an
-interrupted batch resumes where it stopped. ``--page`` rewrites the table of a page from the
-records afterwards (``services.peer.render_page``).
+interrupted batch resumes where it stopped. The table of ``docs/studies/peer.md`` is
+generated from the records afterwards by ``samara report docs`` (its kind ``peer``).
 
 ``--solver samara`` flies the same meshes with samara instead (``mass_model="paper"``, the
-default lattice and wall, ``--positivity`` for the limiter) and writes the same records to
-``OUT/samara/`` (``OUT/samara-positivity/``); a flight samara refuses (diverged, too big for
+default lattice and wall; ``--positivity`` for the limiter, ``--wall bounce_back`` for the
+other wall rule) and writes the same records to ``OUT/samara/`` (``OUT/samara-positivity/``,
+``OUT/samara-bounce-back/``: ``services.peer.SAMARA_FOLDERS``); a flight samara refuses (diverged, too big for
 the lattice) is a record with ``refused`` and no samples.
 """
 
@@ -36,7 +37,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
 
-from services.peer import flight_record, render_page  # noqa: E402
+from services.peer import SAMARA_FOLDERS, flight_record  # noqa: E402
 
 DRIVER = Path(__file__).with_name("public_code.py")
 LIBRARY = "natural5000"
@@ -97,7 +98,12 @@ def fly_public(key: str, steps: int, mesh: Path, args: argparse.Namespace) -> di
 
 
 def samara_folder(args: argparse.Namespace) -> Path:
-    return args.out / ("samara-positivity" if args.positivity else "samara")
+    """Where samara's records of this configuration go: one of ``SAMARA_FOLDERS``."""
+    name = "samara" + ("-bounce-back" if args.wall == "bounce_back" else "")
+    name += "-positivity" if args.positivity else ""
+    if name not in dict(SAMARA_FOLDERS):
+        raise SystemExit(f"--wall {args.wall} with --positivity: no records folder for it")
+    return args.out / name
 
 
 def run_samara(key: str, steps: int, args: argparse.Namespace) -> str:
@@ -112,11 +118,15 @@ def run_samara(key: str, steps: int, args: argparse.Namespace) -> str:
         return f"{key}: recorded already, skipped"
     mesh_path, vertices, faces = shoot(key, args.seeds, args.work)
     spec = SimulationSpec(
-        steps=steps, record_every=RECORD_EVERY, mass_model="paper", positivity=args.positivity
+        steps=steps,
+        record_every=RECORD_EVERY,
+        mass_model="paper",
+        positivity=args.positivity,
+        **({"wall": args.wall} if args.wall else {}),
     )
     head = {
         "key": key,
-        "solver": "samara" + (" (positivity limiter)" if args.positivity else ""),
+        "solver": dict(SAMARA_FOLDERS)[samara_folder(args).name],
         "steps": steps,
         "record_every": RECORD_EVERY,
         "settings": spec.model_dump(mode="json"),
@@ -195,9 +205,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=ROOT / "docs" / "data" / "peer")
     parser.add_argument("--jobs", type=int, default=2, help="flights at once")
     parser.add_argument("--nice", type=int, default=5)
-    parser.add_argument("--page", type=Path, help="a page whose peer table to rewrite")
     parser.add_argument("--solver", choices=("public", "samara"), default="public")
     parser.add_argument("--positivity", action="store_true", help="samara: the limiter")
+    parser.add_argument("--wall", help="samara: the wall rule (default: SimulationSpec's)")
     args = parser.parse_args(argv)
     if args.solver == "public":
         if args.checkout is None or args.python is None:
@@ -213,8 +223,6 @@ def main(argv: list[str] | None = None) -> int:
     with ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
         for line in pool.map(lambda f: run_one(*f, args), flights):
             print(line, flush=True)
-    if args.page:
-        args.page.write_text(render_page(args.page.read_text(), args.out))
     return 0
 
 
