@@ -26,10 +26,10 @@ if TYPE_CHECKING:
 @pytest.mark.xfail(
     strict=True,
     raises=AssertionError,
-    reason="measured: seed70 glides nut-first, tail |ω_z| 0.3-1 rad/s against the 10 of "
-    "shared.sim.motion; known gap (docs/studies/autorotation.md): at 3 cells a template "
-    "unit a wing's chord is 3-6 cells, too few to carry a stalled blade's pressure, and "
-    "seed70's centre of mass sits at mid-span and mid-chord under the shell masses",
+    reason="seed70 does not spin steadily at the default configuration "
+    "(docs/data/fidelity/summary.json: an oscillating descent, its spin changing sense); "
+    "at 3 cells a template unit a wing's chord is 3-6 cells, and seed70's centre of mass "
+    "sits at mid-span and mid-chord under the shell masses (docs/studies/autorotation.md)",
 )
 def test_single_wing_autorotates_and_a_disk_does_not(
     natural_seed: Callable[[str], SeedShape],
@@ -86,31 +86,14 @@ def test_a_wing_with_a_leading_edge_vein_autorotates_led_by_its_heavy_edge() -> 
 
 
 @pytest.mark.slow
-def test_paper_masses_fall_as_far_as_the_public_code(
-    natural_seed: Callable[[str], SeedShape],
-) -> None:
-    """The peer check: with the public code's mass model (``paper``) seed70 falls from rest
-    for 3000 steps (0.3 s) as far as the public code's own solver does, 0.35 m (its figure
-    on a CPU), to 10 %: lattice, cut cells and coupling agree with the reference."""
-    from shared.sim import simulate
-
-    seed70 = natural_seed("seed70")
-    spec = SimulationSpec(steps=3000, record_every=100, mass_model="paper")
-    flight = simulate(seed70.mesh, seed70.nut, InitialCondition(), spec)
-    assert -flight.position[-1, 2] == pytest.approx(0.35, rel=0.10)
-
-
-@pytest.mark.slow
 @pytest.mark.xfail(
     strict=True,
     raises=AssertionError,
     reason="measured (docs/data/fidelity/summary.json): at the default configuration (shell "
-    "masses, 41³, C = 0) seed70 glides (1.33 m/s, tail |ω_z| 0.7 rad/s, changing sense), "
-    "short of shared.sim.motion's criterion; in docs/studies/mass-models.md no "
-    "configuration tried makes 5 of the 7 single wings autorotate: the natural masses on a "
-    "1.5x finer lattice make 2 (seed70 15.2 rad/s at 1.53 m/s, seed90 24.4 at 1.79), the "
-    "paper prototype's masses scaled to 41³ make 2 others (seed100, seed120); the paper's own "
-    "solver with its own masses makes 1 (seed120), as samara does with them",
+    "masses, 41³, C = 0) seed70's tail spin changes sense and falls short of "
+    "shared.sim.motion's criterion; no configuration in the sweeps of "
+    "docs/studies/mass-models.md (not committed) made more than 2 of the 7 single wings "
+    "autorotate",
 )
 def test_a_natural_single_wing_autorotates_at_the_default_configuration(
     natural_seed: Callable[[str], SeedShape],

@@ -162,6 +162,26 @@ def test_seed30_spins_up_as_in_the_public_code(
         assert z_ours == pytest.approx(z_theirs, abs=SOLVER_SPREAD * -z_theirs), t
 
 
+@pytest.mark.slow
+def test_seed70_falls_as_far_as_the_public_code_in_its_first_0_3_s(
+    natural_seed: Callable[[str], SeedShape],
+) -> None:
+    """seed70 with the public code's masses falls from rest for 0.3 s as far as the public
+    code's recorded flight of the same mesh had fallen at 0.3 s, to the solvers' spread: the
+    lattice, the cut cells and the coupling agree on a single wing's first fall."""
+    from shared.sim import simulate
+
+    if not (PEER / "seed70.json").exists():
+        pytest.skip("the public code's seed70 is not recorded in docs/data/peer (peer.md)")
+    record = _record("seed70")
+    seed = natural_seed("seed70")
+    _same_mesh(seed, record)
+    spec = SimulationSpec(steps=3000, record_every=100, mass_model="paper")
+    flight = simulate(seed.mesh, seed.nut, InitialCondition(), spec)
+    theirs = -sample_at(record, "position", 0.3)[2]
+    assert -flight.position[-1, 2] == pytest.approx(theirs, rel=SOLVER_SPREAD)
+
+
 SINGLE_WINGS = ("seed70", "seed80", "seed90", "seed100", "seed110", "seed120", "seed130")
 
 
