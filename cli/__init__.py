@@ -19,6 +19,7 @@ _TOPICS = (
     "bench_shoot",
     "bench_quality",
     "bench_log_fit",
+    "bench_flight",
     "demo",
     "optimize",
     "study",
