@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import json
 import time
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from types import SimpleNamespace
 from typing import Any
@@ -157,6 +159,13 @@ def runner_for(config: Any) -> Any:
     return lambda store: JobRunner(config, store=store)
 
 
+def _files(report: dict[str, Any]) -> list[str]:
+    lines = [f"files in {report['out']}:"]
+    lines += [f"  {name}: {path}" for name, path in report["files"].items()]
+    lines += [f"  (no {name}: {why})" for name, why in report["missing"].items()]
+    return lines
+
+
 def _human(report: dict[str, Any]) -> str:
     from services.paper.report import evaluation_table
 
@@ -164,11 +173,153 @@ def _human(report: dict[str, Any]) -> str:
         f"task {report['task_id']}: {report['status']} after {report['iterations']} iterations, "
         f"{report['samples']} samples",
         evaluation_table(report),
-        f"files in {report['out']}:",
     ]
-    lines += [f"  {name}: {path}" for name, path in report["files"].items()]
-    lines += [f"  (no {name}: {why})" for name, why in report["missing"].items()]
-    return "\n".join(lines)
+    return "\n".join(lines + _files(report))
+
+
+def _human_robustness(report: dict[str, Any]) -> str:
+    from services.paper.robustness import robustness_table
+
+    lines = [
+        f"{arm} arm, task {row['task_id']}: {row['status']} after {row['iterations']} "
+        f"iterations, {row['samples']} samples (α {row['alpha']})"
+        for arm, row in report["arms"].items()
+    ]
+    lines.append(robustness_table(report))
+    return "\n".join(lines + _files(report))
+
+
+@dataclass(frozen=True)
+class StudyRequest:
+    """What ``samara study paper`` was asked to run, as its entry point settled it."""
+
+    experiment: Any
+    spec: TaskSpec
+    folder: Path
+    config: Any
+    column: str
+    api: str | None
+    token: str | None
+    reflights: int
+
+    def progress(self, text: str) -> None:
+        typer.echo(text, err=True)
+
+    def on_iteration(self, row: Any) -> None:
+        """A line on stderr for each iteration of an embedded study's task."""
+        self.progress(
+            f"{row.name}: iteration {row.iteration}/{row.iterations}, "
+            f"{recommendation(row.best_loss)}"
+        )
+
+    def pool(self, folder: Path) -> PoolStudy:
+        return PoolStudy(str(self.api), str(self.token), folder)
+
+    def finish(
+        self,
+        report: dict[str, Any],
+        files: dict[str, str],
+        missing: dict[str, str],
+        table: Callable[[dict[str, Any]], str],
+    ) -> dict[str, Any]:
+        """The report with what ran it, its folder and files, and its text ``table`` written
+        to the folder (``robustness.txt`` for a robustness comparison, else
+        ``reevaluation.txt``)."""
+        report["column"] = self.column
+        report["machinery"] = (
+            f"pool at {self.api}"
+            if self.api is not None
+            else "embedded: SQLite store, inline executor"
+        )
+        report["out"] = str(self.folder)
+        name = "robustness.txt" if report.get("study") == "robustness" else "reevaluation.txt"
+        (self.folder / name).write_text(table(report) + "\n")
+        files["table"] = str(self.folder / name)
+        report["files"], report["missing"] = files, missing
+        return report
+
+
+def _paper_study(request: StudyRequest, validate: int | None) -> dict[str, Any]:
+    """The design task and the evaluation (and the validation), the figures and the table;
+    the report."""
+    from services.paper.figures import write_figures
+    from services.paper.report import evaluation_table
+    from services.paper.runner import EmbeddedStudy, run_study
+
+    spec, config = request.spec, request.config
+    backend: Any = (
+        request.pool(request.folder)
+        if request.api is not None
+        else EmbeddedStudy(config, request.folder, runner_for(config), request.on_iteration)
+    )
+    try:
+        report, outcome, designs, flights = run_study(
+            request.experiment,
+            spec,
+            backend,
+            reflights=request.reflights,
+            validation=validate,
+            progress=request.progress,
+        )
+        files, missing = write_figures(
+            spec,
+            report,
+            outcome.history,
+            flights,
+            designs,
+            lambda w: backend.shape(spec.library, w),
+            request.folder,
+        )
+    finally:
+        backend.close()
+    return request.finish(report, files, missing, evaluation_table)
+
+
+def _robustness_study(request: StudyRequest) -> dict[str, Any]:
+    """Sec. 9.3's comparison: the task optimised with its p(α) and at the nominal launch,
+    both designs evaluated under the same fresh α; the figures and the table; the report.
+    Embedded, both tasks and the re-flights share the folder's store; on a pool each arm
+    keeps its ids in its own sub-folder (``expectation/``, ``nominal/``)."""
+    from services.paper.figures import write_robustness_figures
+    from services.paper.robustness import (
+        ARMS,
+        EXPECTATION,
+        arm_tasks,
+        robustness_table,
+        run_robustness,
+    )
+    from services.paper.runner import EmbeddedStudy
+
+    spec, config, folder = request.spec, request.config, request.folder
+    backends: dict[str, Any] = {}
+    if request.api is not None:
+        for arm in ARMS:
+            (folder / arm).mkdir(parents=True, exist_ok=True)
+            backends[arm] = request.pool(folder / arm)
+    else:
+        tasks = list(arm_tasks(spec).values())
+        shared = EmbeddedStudy(config, folder, runner_for(config), request.on_iteration, tasks)
+        backends = dict.fromkeys(ARMS, shared)
+    try:
+        report, outcomes, designs, flights = run_robustness(
+            request.experiment,
+            spec,
+            backends,
+            reflights=request.reflights,
+            progress=request.progress,
+        )
+        files, missing = write_robustness_figures(
+            report,
+            {arm: outcome.history for arm, outcome in outcomes.items()},
+            flights,
+            designs,
+            lambda w: backends[EXPECTATION].shape(spec.library, w),
+            folder,
+        )
+    finally:
+        for backend in {id(b): b for b in backends.values()}.values():
+            backend.close()
+    return request.finish(report, files, missing, robustness_table)
 
 
 @study_app.command("paper")
@@ -183,7 +334,7 @@ def study_paper(
         None,
         "--out",
         help="the study's folder: store, figures, report [default: out/paper-NAME, "
-        "out/paper-NAME-COLUMN outside the samara column]",
+        "out/paper-NAME-COLUMN outside the samara column, …-robustness with --robustness]",
     ),
     budget: int | None = typer.Option(
         None, "--budget", help="optimiser iterations [default: the task file's]"
@@ -195,6 +346,13 @@ def study_paper(
         help="then fly the start, the best base and the optimised design again under the "
         "first K of those α on the validate fidelity (a 1.5× finer lattice, about 5× a flight)",
         metavar="K",
+    ),
+    robustness: bool = typer.Option(
+        False,
+        "--robustness",
+        help="Sec. 9.3's comparison: optimise the task with its p(α) and again with α fixed "
+        "at the nominal launch (the same budget), then fly both designs, the start and every "
+        "base under the same fresh α from p(α) and compare them launch by launch",
     ),
     column: str | None = typer.Option(
         None,
@@ -218,64 +376,30 @@ def study_paper(
             get_experiment,
             study_task,
         )
-        from services.paper.figures import write_figures
-        from services.paper.report import evaluation_table
-        from services.paper.runner import EmbeddedStudy, run_study, study_lock
+        from services.paper.robustness import arm_tasks
+        from services.paper.runner import study_lock
 
         started = time.perf_counter()
         chosen = get_experiment(experiment)
         configuration = get_column(column or DEFAULT_COLUMN)
         spec = study_task(chosen, task_file, mode=mode, budget=budget, column=configuration)
         check_evaluation(reflights, validate)
+        if robustness:
+            if validate is not None:
+                raise InvalidInput("--validate is not part of --robustness")
+            arm_tasks(spec)  # refused before any folder exists
         if api is not None and not token:
             raise InvalidInput("--api needs --token (or SAMARA_TOKEN)")
         suffix = "" if configuration.name == DEFAULT_COLUMN else f"-{configuration.name}"
+        suffix += "-robustness" if robustness else ""
         folder = out if out is not None else Path("out") / f"paper-{chosen.name}{suffix}"
-        cfg = settings()
+        request = StudyRequest(
+            chosen, spec, folder, settings(), configuration.name, api, token, reflights
+        )
         with study_lock(folder):
-
-            def on_iteration(row: Any) -> None:
-                typer.echo(
-                    f"{chosen.name}: iteration {row.iteration}/{row.iterations}, "
-                    f"{recommendation(row.best_loss)}",
-                    err=True,
-                )
-
-            backend: Any = (
-                PoolStudy(api, str(token), folder)
-                if api is not None
-                else EmbeddedStudy(cfg, folder, runner_for(cfg), on_iteration)
-            )
-            try:
-                report, outcome, designs, flights = run_study(
-                    chosen,
-                    spec,
-                    backend,
-                    reflights=reflights,
-                    validation=validate,
-                    progress=lambda text: typer.echo(text, err=True),
-                )
-                files, missing = write_figures(
-                    spec,
-                    report,
-                    outcome.history,
-                    flights,
-                    designs,
-                    lambda w: backend.shape(spec.library, w),
-                    folder,
-                )
-            finally:
-                backend.close()
-            report["column"] = configuration.name
-            report["machinery"] = (
-                f"pool at {api}" if api is not None else "embedded: SQLite store, inline executor"
-            )
-            report["out"] = str(folder)
-            (folder / "reevaluation.txt").write_text(evaluation_table(report) + "\n")
-            files["table"] = str(folder / "reevaluation.txt")
-            report["files"], report["missing"] = files, missing
+            report = _robustness_study(request) if robustness else _paper_study(request, validate)
             report["wall_seconds"] = time.perf_counter() - started
             (folder / "study.json").write_text(json.dumps(report, indent=2))
-        emit(report, as_json, _human(report))
-        if outcome.status != "done":
+        emit(report, as_json, _human_robustness(report) if robustness else _human(report))
+        if report["status"] != "done":
             raise typer.Exit(1)

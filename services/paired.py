@@ -120,13 +120,17 @@ def _t_interval(d: np.ndarray, *, exact: bool) -> tuple[float | None, float | No
 
 
 def study_comparison(
-    table: dict[str, dict[str, Any]], best_base: str | None, *, exact: bool = False
+    table: dict[str, dict[str, Any]],
+    best_base: str | None,
+    *,
+    exact: bool = False,
+    design: str = "optimised",
 ) -> dict[str, Any] | None:
-    """The optimised design against the best base, and (under ``start``) against the
-    start, from an evaluation's ``table``: each design's stats by label (``start``,
-    ``base:NAME``, ``optimised``), with ``per_launch`` its losses (K,), None where a flight
-    gave none. None until there is an optimised design and a best base."""
-    optimised = table.get("optimised")
+    """The optimised design (the label ``design``) against the best base, and (under
+    ``start``) against the start, from an evaluation's ``table``: each design's stats by
+    label (``start``, ``base:NAME``, ``optimised``), with ``per_launch`` its losses (K,),
+    None where a flight gave none. None until there is that design and a best base."""
+    optimised = table.get(design)
     if optimised is None or best_base is None:
         return None
     mine = optimised["per_launch"]

@@ -72,17 +72,17 @@ def test_a_peer_folder_without_public_code_records_or_with_a_stray_json_is_refus
     tmp_path: Path,
 ) -> None:
     with pytest.raises(InvalidInput, match="no flight record of the public code"):
-        render("peer", tmp_path)
+        render("peer", tmp_path, tmp_path)
     (tmp_path / "summary.json").write_text('{"seeds": []}')
     with pytest.raises(InvalidInput, match="not a flight record"):
-        render("peer", tmp_path)
+        render("peer", tmp_path, tmp_path)
 
 
 def test_an_unknown_kind_or_a_missing_file_is_refused(tmp_path: Path) -> None:
     with pytest.raises(InvalidInput, match="unknown table kind 'plot'"):
-        render("plot", ROOT / "docs" / "results" / "spin-9.2.json")
+        render("plot", Path("docs/results/spin-9.2.json"), ROOT)
     with pytest.raises(InvalidInput, match="cannot read"):
-        render("paper-evaluation", tmp_path / "none.json")
+        render("paper-evaluation", Path("none.json"), tmp_path)
 
 
 def test_report_docs_check_exits_1_on_a_stale_table_and_0_after_the_rewrite(

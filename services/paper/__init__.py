@@ -22,5 +22,7 @@ The modules, by concern (each imports only those listed before it):
 - ``report``: the evaluation as a plain-text table;
 - ``runner``: running a study: the backends (embedded, or a pool), the folder's lock, the
   design task, the evaluation and the validation at a finer lattice;
+- ``robustness``: Sec. 9.3's comparison, the same task optimised with its p(α) and at the
+  nominal launch alone, both designs judged under the same fresh α;
 - ``figures``: the study's PNGs.
 """

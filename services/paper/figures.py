@@ -1,5 +1,7 @@
 """A study's figures: the loss curve, the radar of the weights (the paper's Figs. 10–11),
-the shapes before and after, and the re-flights' trajectories."""
+the shapes before and after, and the re-flights' trajectories; for a robustness comparison
+(Sec. 9.3, with and without p(α)) both arms' loss curves and each design's loss on each
+fresh α."""
 
 from __future__ import annotations
 
@@ -10,6 +12,7 @@ from typing import Any
 import numpy as np
 
 from services.paper.evaluation import Design, Flight, reflight_id, validation_designs
+from services.paper.robustness import shown_designs
 from services.paper.runner import HistoryPoint
 from shared.schemas import ShapeWeights, TaskSpec
 
@@ -98,6 +101,48 @@ def trajectories_png(curves: list[tuple[str, list[dict[str, Any]]]], path: Path)
     plt.close(fig)
 
 
+def launch_losses_png(ev: dict[str, Any], labels: list[str], path: Path) -> None:
+    """Each chosen design's loss on each fresh α of an evaluation, in launch order (the
+    designs share the launches, so a column of points is one α), its mean dashed."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(7, 4), dpi=100)
+    for k, label in enumerate(labels):
+        stats = ev["designs"][label]
+        per_launch = [np.nan if x is None else x for x in stats["per_launch"]]
+        launches = np.arange(1, len(per_launch) + 1)
+        ax.plot(launches, per_launch, "-o", color=f"C{k}", markersize=4, label=label)
+        if stats["mean"] is not None:
+            ax.axhline(stats["mean"], color=f"C{k}", linestyle="--", linewidth=1, alpha=0.7)
+    ax.set_xticks(
+        np.arange(1, max((len(ev["designs"][x]["per_launch"]) for x in labels), default=0) + 1)
+    )
+    ax.set_xlabel("fresh α (launch)")
+    ax.set_ylabel("loss (lower is better)")
+    ax.set_title("loss of each design on the same fresh α; dashed: its mean", fontsize=10)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def _curves(
+    shown: list[Design], flights: dict[str, Flight], n: int
+) -> list[tuple[str, list[dict[str, Any]]]]:
+    """Each shown design's re-flown trajectories, by label."""
+    return [
+        (
+            d.label,
+            [
+                f.trajectory
+                for j in range(n)
+                if (f := flights.get(reflight_id(d, j))) is not None and f.trajectory
+            ],
+        )
+        for d in shown
+    ]
+
+
 def write_figures(
     spec: TaskSpec,
     report: dict[str, Any],
@@ -121,16 +166,39 @@ def write_figures(
     attempt("loss_curve", lambda p: loss_curve_png(history, p))
     attempt("radar", lambda p: radar_png(spec, report, p))
     attempt("shapes", lambda p: shapes_png([(d.label, shape_of(d.weights)) for d in shown], p))
-    curves = [
-        (
-            d.label,
-            [
-                f.trajectory
-                for j in range(n)
-                if (f := flights.get(reflight_id(d, j))) is not None and f.trajectory
-            ],
-        )
-        for d in shown
-    ]
+    curves = _curves(shown, flights, n)
+    attempt("trajectories", lambda p: trajectories_png(curves, p))
+    return artefacts.files, artefacts.missing
+
+
+def write_robustness_figures(
+    report: dict[str, Any],
+    histories: dict[str, list[HistoryPoint]],
+    flights: dict[str, Flight],
+    designs: list[Design],
+    shape_of: Callable[[ShapeWeights], Any],
+    out: Path,
+) -> tuple[dict[str, str], dict[str, str]]:
+    """A robustness comparison's PNGs in ``out`` (each arm's loss curve, the loss on each
+    fresh α, the shapes and the trajectories of the start, the best base and both arms'
+    designs): written files and, for each that could not be, why."""
+    from services.report import Artefacts, loss_curve_png
+
+    artefacts = Artefacts()
+
+    def attempt(name: str, make: Callable[[Path], None]) -> None:
+        artefacts.attempt(name, out / f"{name}.png", make)
+
+    for arm, history in histories.items():
+
+        def curve(p: Path, history: list[HistoryPoint] = history) -> None:
+            loss_curve_png(history, p)
+
+        attempt(f"loss_curve_{arm}", curve)
+    ev = report["evaluation"]
+    shown = shown_designs(designs, ev)
+    attempt("launch_losses", lambda p: launch_losses_png(ev, [d.label for d in shown], p))
+    attempt("shapes", lambda p: shapes_png([(d.label, shape_of(d.weights)) for d in shown], p))
+    curves = _curves(shown, flights, report["reflights"])
     attempt("trajectories", lambda p: trajectories_png(curves, p))
     return artefacts.files, artefacts.missing

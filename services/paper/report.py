@@ -7,30 +7,45 @@ from typing import Any
 from services.paper.experiments import get_column
 
 
+def comparison_line(c: dict[str, Any], design: str, reference: str) -> str:
+    """One paired verdict (:func:`services.paired.paired_difference`) of ``design`` against
+    ``reference``: the relative change, its interval, the p-value, the verdict."""
+    change = c["relative_change"]
+    text = f"{design} vs {reference}, paired over {c['pairs']} launches: "
+    text += "no pair" if change is None else f"{100 * change:+.1f} %"
+    if c["ci95"] is not None:
+        low, high = c["ci95"]
+        text += f", 95 % interval {100 * low:+.1f} % to {100 * high:+.1f} %"
+    if c["p_value"] is not None:
+        text += f", p = {c['p_value']:.2g}"
+    lost = c["lost"]["design"]
+    if lost:
+        text += f", {lost} flight(s) lost that the reference finished"
+    return f"{text}: {c['verdict'].upper()}"
+
+
 def verdict_lines(comparison: dict[str, Any] | None) -> list[str]:
     """The paired verdicts of an evaluation, one line each against the best base and the
     start (none without an optimised design)."""
     if comparison is None:
         return []
-
-    def line(c: dict[str, Any], name: str) -> str:
-        change = c["relative_change"]
-        text = f"optimised vs {name}, paired over {c['pairs']} launches: "
-        text += "no pair" if change is None else f"{100 * change:+.1f} %"
-        if c["ci95"] is not None:
-            low, high = c["ci95"]
-            text += f", 95 % interval {100 * low:+.1f} % to {100 * high:+.1f} %"
-        if c["p_value"] is not None:
-            text += f", p = {c['p_value']:.2g}"
-        lost = c["lost"]["design"]
-        if lost:
-            text += f", {lost} flight(s) lost that the reference finished"
-        return f"{text}: {c['verdict'].upper()}"
-
     return [
-        line(comparison, f"the best base ({comparison['best_base']})"),
-        line(comparison["start"], "the start"),
+        comparison_line(comparison, "optimised", f"the best base ({comparison['best_base']})"),
+        comparison_line(comparison["start"], "optimised", "the start"),
     ]
+
+
+def design_rows(ev: dict[str, Any]) -> list[str]:
+    """An evaluation's designs, one line each under a header: mean loss, spread, flights."""
+    lines = [f"{'design':24s} {'mean loss':>12s} {'spread':>11s} {'flights':>8s}"]
+    for label, stats in ev["designs"].items():
+        mark = " (best base)" if label == f"base:{ev['best_base']}" else ""
+        mean = "–" if stats["mean"] is None else f"{stats['mean']:.5g}"
+        spread = "–" if stats["spread"] is None else f"{stats['spread']:.3g}"
+        lines.append(
+            f"{label + mark:24s} {mean:>12s} {spread:>11s} {stats['done']:>4d}/{stats['flights']}"
+        )
+    return lines
 
 
 def evaluation_table(report: dict[str, Any]) -> str:
@@ -43,17 +58,9 @@ def evaluation_table(report: dict[str, Any]) -> str:
     ]
     if "column" in report:
         lines.append(f"column {report['column']}: {get_column(report['column']).description}")
-    lines.append(f"{'design':24s} {'mean loss':>12s} {'spread':>11s} {'flights':>8s}")
-
-    def row(label: str, stats: dict[str, Any]) -> str:
-        mean = "–" if stats["mean"] is None else f"{stats['mean']:.5g}"
-        spread = "–" if stats["spread"] is None else f"{stats['spread']:.3g}"
-        return f"{label:24s} {mean:>12s} {spread:>11s} {stats['done']:>4d}/{stats['flights']}"
 
     def rows(ev: dict[str, Any]) -> None:
-        for label, stats in ev["designs"].items():
-            mark = " (best base)" if label == f"base:{ev['best_base']}" else ""
-            lines.append(row(label + mark, stats))
+        lines.extend(design_rows(ev))
         change = ev["relative_change"]
         if change is not None:
             lines.append(

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import fcntl
 import logging
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -130,6 +130,11 @@ class EmbeddedStudy:
 
     Only one process holds a study folder (:func:`study_lock`), so at start every sample
     the store has as unfinished belongs to a process that died: they go back to the queue.
+
+    A folder holds one study's tasks: the one :meth:`run_task` is given, or each of
+    ``tasks`` for a study of several (a robustness comparison runs two); a task of any
+    other spec in the store is a Conflict, so that a folder is never silently reused for
+    another budget or experiment.
     """
 
     def __init__(
@@ -138,6 +143,7 @@ class EmbeddedStudy:
         out: Path,
         runner_for: Callable[[Any], SpecRunner],
         on_iteration: Callable[[Any], None] | None = None,
+        tasks: Sequence[TaskSpec] = (),
     ) -> None:
         from sqlalchemy import select
 
@@ -151,6 +157,7 @@ class EmbeddedStudy:
         self.store.migrate()
         self.on_iteration = on_iteration
         self._runner_for = runner_for
+        self._tasks = [t.model_dump(mode="json") for t in tasks]
         with self.store.session() as s:
             stale = s.scalars(
                 select(SampleRow.id).where(SampleRow.status.not_in(FINAL_SAMPLE_STATUSES))
@@ -166,10 +173,12 @@ class EmbeddedStudy:
         with self.store.reader() as s:
             rows, _ = tasks.list_tasks(s, STUDY_OWNER, limit=10)
         wanted = spec.model_dump(mode="json")
-        for row in rows:
-            if as_current(row.spec) == wanted:
-                return str(row.id)
-        if rows:
+        stored = {str(row.id): as_current(row.spec) for row in rows}
+        for task_id, current in stored.items():
+            if current == wanted:
+                return task_id
+        allowed = self._tasks or [wanted]
+        if any(current not in allowed for current in stored.values()):
             raise Conflict(
                 "the study folder holds a study of another task (a different experiment, "
                 "budget or mode): give another --out"

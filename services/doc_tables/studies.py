@@ -1,0 +1,114 @@
+"""The other studies' tables: ``samara study optimizers``' comparison, ``samara study
+fidelity``'s seeds and the divergence sweep's flights, each from the JSON its study wrote."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from services.doc_tables.cells import blend, number, spread, table
+
+OPTIMISER_NAMES: dict[str, str] = {
+    "zerograds": "ZeroGrads",
+    "zerograds_replay": "ZeroGrads with replay",
+    "cmaes": "CMA-ES",
+    "tpe": "TPE",
+    "random": "random search",
+}
+"""How the optimiser variants are named in a table."""
+
+
+def optimiser_comparison(report: dict[str, Any]) -> str:
+    """``samara study optimizers``'s report: per variant the median, best and worst of its
+    runs' re-flown means and their spread; the start's own re-flown mean above them."""
+    rows: list[tuple[object, ...]] = []
+    start = report["start"]
+    rows.append(
+        (
+            f"start ({blend(start['weights'])})",
+            f"{number(start['mean'], 3)} (one design; std {spread(start['spread'], 3)} "
+            f"over its {start['done']} flights)",
+            "",
+            "",
+            "",
+        )
+    )
+    for name, row in report["optimizers"].items():
+        rows.append(
+            (
+                OPTIMISER_NAMES.get(name, name),
+                *(number(row[k], 3) for k in ("median", "best", "worst", "spread")),
+            )
+        )
+    runs = len(report["seeds"])
+    header = (
+        "optimiser",
+        f"median of the {runs} runs' re-flown means ({report['kind']} loss)",
+        "best run",
+        "worst run",
+        "std over runs",
+    )
+    return table(header, rows)
+
+
+def fidelity_study(summary: dict[str, Any]) -> str:
+    """``samara study fidelity``'s ``summary.json``: each seed's tail figures, its motion
+    pattern and whether it autorotates (``shared.sim.motion``)."""
+    rows: list[tuple[object, ...]] = []
+    for s in summary["seeds"]:
+        if s["diverged"] is not None:
+            rows.append((s["key"], "–", "–", "–", "–", "–", s["pattern"], "no"))
+            continue
+        rows.append(
+            (
+                s["key"],
+                number(s["descent_speed"], 2),
+                number(s["spin_rate"], 1),
+                "yes" if s["spin_sign_held"] else "no",
+                number(s["lateral_sway"], 2),
+                number(s["axis_offset"], 2),
+                s["pattern"],
+                "**yes**" if s["autorotates"] else "no",
+            )
+        )
+    header = (
+        "seed",
+        "descent (m/s)",
+        "spin \\|ω_z\\| (rad/s)",
+        "sense held",
+        "sway (m/s)",
+        "axis offset",
+        "pattern",
+        "autorotates",
+    )
+    return table(header, rows)
+
+
+def divergence_sweep(sweep: dict[str, Any]) -> str:
+    """``docs/data/divergence/collect.py``'s ``sweep.json``: each flight of the sweep, its
+    outcome, the steps it ran, the highest lattice Mach number, and its tail's descent and
+    mean |ω_z| where it flew."""
+    rows: list[tuple[object, ...]] = []
+    for f in sweep["flights"]:
+        flew = f["outcome"] == "flew"
+        outcome = "flew" if flew else f"{f['outcome']}: {f.get('message') or ''}".strip(": ")
+        rows.append(
+            (
+                f"`{f['mass_model']}`",
+                f["seed"],
+                outcome.replace("|", "\\|"),
+                f.get("steps", "–"),
+                number(f.get("max_mach"), 3),
+                number(f.get("descent"), 2),
+                number(f.get("spin"), 1),
+            )
+        )
+    header = (
+        "mass model",
+        "seed",
+        "outcome",
+        "steps",
+        "highest lattice Mach",
+        "descent (m/s)",
+        "mean abs ω_z over the tail (rad/s)",
+    )
+    return table(header, rows)
