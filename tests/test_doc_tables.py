@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import shutil
 from pathlib import Path
 
@@ -33,8 +34,48 @@ def test_the_result_pages_carry_generated_tables(page: str, least: int) -> None:
 def _copy(tmp_path: Path) -> Path:
     root = tmp_path / "repo"
     shutil.copytree(ROOT / "docs", root / "docs")
+    shutil.copytree(ROOT / "examples" / "paper", root / "examples" / "paper")
     shutil.copy(ROOT / "README.md", root / "README.md")
     return root
+
+
+def _overview_rows(root: Path) -> dict[str, list[str]]:
+    table = render("paper-overview", root / "docs" / "results" / "overview.json", root)
+    rows = [line.strip("|").split(" | ") for line in table.splitlines()[2:]]
+    return {cells[0].strip(): [c.strip() for c in cells[1:]] for cells in rows}
+
+
+def test_the_overview_lists_every_experiment_with_its_budget_and_verdict(tmp_path: Path) -> None:
+    from services.paper.experiments import EXPERIMENTS
+
+    rows = _overview_rows(ROOT)
+    sections = {title.split()[0] for title in rows}
+    assert sections == {e.section for e in EXPERIMENTS.values()}
+    assert rows["9.4 boomerang"][1:4] == ["not yet run", "–", "–"]
+    # the budget is the study's own against its task file's and the protocol's
+    assert rows["9.1 descent"][1] == "70 of 100 iterations, 4 of 12 re-flights"
+    assert rows["9.1 descent"][2] == "reproduction"
+    # a study that ends with the paired comparison shows its verdict (here make run's study,
+    # which has one, entered in the index as a second 9.1 study)
+    root = _copy(tmp_path)
+    index = root / "docs" / "results" / "overview.json"
+    data = json.loads(index.read_text())
+    study = json.loads((ROOT / "docs" / "results" / "make-run-natural.json").read_text())
+    study.update(experiment="descent", task="paper-descent", column="samara")
+    (root / "docs" / "results" / "new.json").write_text(json.dumps(study))
+    data["experiments"][0]["studies"].append({"path": "docs/results/new.json", "anchor": "x"})
+    index.write_text(json.dumps(data))
+    row = _overview_rows(root)["9.1 descent"]
+    c = study["comparison"]
+
+    def percent(x: float) -> str:
+        return f"{100 * x:+.1f} %".replace("-", "−")
+
+    low, high = (percent(x) for x in c["ci95"])
+    verdict = f"**{c['verdict']}**, {percent(c['relative_change'])} (95 %: {low} to {high})"
+    assert row[2] == "reproduction, samara"
+    assert row[3].endswith(f"; samara: {verdict}")
+    assert "[samara](#x)" in row[4]
 
 
 def test_a_table_edited_by_hand_is_found_and_rebuilt(tmp_path: Path) -> None:
@@ -103,3 +144,23 @@ def test_report_docs_check_exits_1_on_a_stale_table_and_0_after_the_rewrite(
     assert CliRunner().invoke(app, check).exit_code == 0
     missing = CliRunner().invoke(app, ["report", "docs", "--root", str(tmp_path / "no")])
     assert missing.exit_code == 2 and "no docs/ folder" in missing.output
+
+
+def test_a_paired_change_is_signed_in_the_comparison_table(tmp_path: Path) -> None:
+    study = json.loads((ROOT / "docs" / "results" / "make-run-natural.json").read_text())
+    c = study["comparison"]
+    c.update(relative_change=0.042, ci95=[-0.0004, 0.081])
+    (tmp_path / "study.json").write_text(json.dumps(study))
+    best_base = render("paper-comparison", Path("study.json"), tmp_path).splitlines()[2]
+    assert "| +4.2 % | 0.0 % to +8.1 % |" in best_base
+
+
+def test_an_overview_naming_a_missing_study_is_refused_with_its_path(tmp_path: Path) -> None:
+    (tmp_path / "task.yaml").write_text("optimizer: {iterations: 10}\n")
+    entry = {"title": "9.1", "task_file": "task.yaml", "studies": [{"path": "gone.json"}]}
+    (tmp_path / "index.json").write_text(json.dumps({"experiments": [entry]}))
+    with pytest.raises(InvalidInput, match=r"gone\.json"):
+        render("paper-overview", Path("index.json"), tmp_path)
+    (tmp_path / "gone.json").write_text("{")
+    with pytest.raises(InvalidInput, match=r"cannot read .*index\.json: .*gone\.json"):
+        render("paper-overview", Path("index.json"), tmp_path)
