@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from services.doc_tables.cells import blend, number, p_value, percent, spread, table
+from shared.errors import InvalidInput
 
 LOSS_LABELS: dict[str, tuple[str, int]] = {
     "descent": ("m fallen in 0.8 s", 3),
@@ -106,7 +107,11 @@ def _interval(c: dict[str, Any]) -> str:
 def paper_comparison(report: dict[str, Any]) -> str:
     """A paper study's paired comparison (``study.json``'s ``comparison``): the optimised
     design against the best base and against the start over the launches both finished."""
-    comparison = report["comparison"]
+    from services.paper.evaluation import recorded_comparison
+
+    comparison = recorded_comparison(report)
+    if comparison is None:
+        raise InvalidInput(f"paper-comparison: {report.get('task')} has no optimised design")
     rows: list[tuple[object, ...]] = []
     for name, c in (
         (f"the best base ({comparison['best_base']})", comparison),
@@ -141,6 +146,8 @@ def _verdict(c: dict[str, Any] | None) -> str:
     and its 95 % interval."""
     if c is None:
         return "– (no design to compare)"
+    if c["pairs"] == 0:
+        return "– (no launch that both designs finished in a known order)"
     text = f"**{c['verdict']}**, {percent(c['relative_change'])}"
     if c["ci95"] is not None:
         text += f" (95 %: {_interval(c)})"
@@ -173,9 +180,13 @@ def _study_verdict(report: dict[str, Any]) -> str:
             f"with p(α) vs nominal: {_verdict(c['expectation_vs_nominal'])}; vs the best base: "
             f"with p(α) {_verdict(c['expectation'])}, nominal {_verdict(c['nominal'])}"
         )
-    if "comparison" not in report:
-        return "– (the study predates the paired comparison)"
-    return _verdict(report["comparison"])
+    from services.paper.evaluation import recorded_comparison
+
+    comparison = recorded_comparison(report)
+    text = _verdict(comparison)
+    if comparison is not None and comparison.get("recorded_from"):
+        text += ", paired from the recorded losses"
+    return text
 
 
 def paper_overview(index: dict[str, Any]) -> str:

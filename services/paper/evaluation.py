@@ -228,6 +228,31 @@ def evaluation(
     }
 
 
+def recorded_comparison(report: dict[str, Any]) -> dict[str, Any] | None:
+    """A study.json's paired comparison (``services.paired.study_comparison``), also for one
+    written before the evaluation kept each launch's loss in order (``per_launch``): there,
+    rebuilt from each design's ``losses``, which follow the launch order wherever the design
+    finished every re-flight (a design that lost one is left without pairs, since its losses
+    no longer say which launch each came from), and marked ``recorded_from: "losses"``.
+    None where the study has no optimised design or no best base."""
+    from services.paired import study_comparison
+
+    if "comparison" in report:
+        comparison: dict[str, Any] | None = report["comparison"]
+        return comparison
+    ev = report.get("evaluation")
+    if not ev:
+        return None
+
+    def in_launch_order(stats: dict[str, Any]) -> list[float | None]:
+        finished_all = stats["done"] == stats["flights"]  # the oldest files lack "complete"
+        return list(stats["losses"]) if finished_all else [None] * stats["flights"]
+
+    table = {label: {"per_launch": in_launch_order(s)} for label, s in ev["designs"].items()}
+    rebuilt = study_comparison(table, ev["best_base"])
+    return None if rebuilt is None else {**rebuilt, "recorded_from": "losses"}
+
+
 def task_evaluation(report: dict[str, Any]) -> TaskEvaluation:
     """What a study tells the task's server of its evaluation (the dashboard shows it)."""
     ev = report["evaluation"]

@@ -140,3 +140,34 @@ def test_a_percentile_bootstrap_would_call_equal_designs_better_too_often() -> N
         t_interval += paired_difference(list(d), [0.0] * n)["verdict"] == BETTER
     assert bootstrap / trials > 0.045
     assert t_interval / trials < 0.035
+
+
+def _old_design(losses: list[float], flights: int) -> dict[str, object]:
+    """A design's entry in a study.json written before ``per_launch``: its finished losses."""
+    return {"flights": flights, "done": len(losses), "losses": losses, "complete": None}
+
+
+def test_an_older_study_is_paired_from_its_losses_only_where_their_order_is_known() -> None:
+    from services.paper.evaluation import recorded_comparison
+
+    report = {
+        "evaluation": {
+            "best_base": "a",
+            "designs": {
+                "start": _old_design([3.0, 3.2, 2.9, 3.1], 4),
+                "base:a": _old_design([2.0, 2.3, 1.9, 2.1], 4),
+                "optimised": _old_design([1.0, 1.2, 1.0, 1.1], 4),
+            },
+        }
+    }
+    c = recorded_comparison(report)
+    assert c is not None and c["recorded_from"] == "losses"
+    assert c["pairs"] == 4 and c["verdict"] == "better"
+    assert c["mean_difference"] == pytest.approx(-1.0)
+    assert c["start"]["mean_difference"] == pytest.approx(-1.975)
+    # a base that lost a flight: its three losses no longer say which launch each came from
+    report["evaluation"]["designs"]["base:a"] = _old_design([2.0, 2.3, 1.9], 4)
+    lost = recorded_comparison(report)
+    assert lost is not None and lost["pairs"] == 0 and lost["verdict"] != "better"
+    # a study that kept its own comparison is read as it is
+    assert recorded_comparison({"comparison": {"verdict": "worse"}}) == {"verdict": "worse"}
