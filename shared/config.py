@@ -29,7 +29,10 @@ class Limits(BaseSettings):
 
     max_grid: int = Field(128, description="largest lattice edge in cells")
     max_steps: int = Field(200_000, description="longest simulation in lattice steps")
-    max_cost: float = Field(41**3 * 40_000 * 4, description="largest grid³ × steps of one job")
+    max_cost: float = Field(
+        41**3 * 40_000 * 4,
+        description="largest cell updates of one job (grid³ × steps on one level, SimulationSpec.cost)",
+    )
     max_vertices: int = Field(50_000, description="largest mesh a user may upload or shoot")
     max_library_bytes: int = Field(
         64 * 2**20, description="largest library archive a user may register (samara library push)"

@@ -29,6 +29,7 @@ from pydantic import AfterValidator, Field, ValidationInfo, field_validator, mod
 
 from shared.contract import Contract, Finite, Vec3
 from shared.errors import InvalidInput
+from shared.nesting import MAX_LEVELS, nest
 from shared.optimizer_spec import OptimizerSpec
 
 Arch = Literal["cpu", "cuda", "auto"]
@@ -239,6 +240,19 @@ class SimulationSpec(Contract):
         None, description="the masses of the prototype mass model (only with it)"
     )
     arch: Arch = "cpu"
+    levels: int = Field(
+        1,
+        ge=1,
+        le=MAX_LEVELS,
+        description="nested lattice levels: each one past the first halves the spacing and "
+        "time step over a centred cube (shared.nesting, docs/studies/refinement.md)",
+    )
+    level_cells: int | None = Field(
+        None,
+        ge=2,
+        description="nodes of its parent each finer level covers along an edge, even (None: "
+        "the largest even number up to half the grid)",
+    )
 
     @field_validator("mass_model")
     @classmethod
@@ -262,6 +276,11 @@ class SimulationSpec(Contract):
         return self
 
     @model_validator(mode="after")
+    def _levels_fit(self) -> SimulationSpec:
+        nest(self.grid, self.levels, self.level_cells)  # InvalidInput naming what does not fit
+        return self
+
+    @model_validator(mode="after")
     def _check_limits(self, info: ValidationInfo) -> SimulationSpec:
         self.check_limits((info.context or {}).get("limits") if info else None)
         return self
@@ -276,13 +295,14 @@ class SimulationSpec(Contract):
             raise InvalidInput(f"steps {self.steps} exceed the limit {limits.max_steps}")
         if self.cost > limits.max_cost:
             raise InvalidInput(
-                f"cost grid³×steps = {self.cost:.3g} exceeds the limit {limits.max_cost:.3g}"
+                f"cost (cell updates) {self.cost:.3g} exceeds the limit {limits.max_cost:.3g}"
             )
 
     @property
     def cost(self) -> float:
-        """grid³ × steps: the lattice updates one run of this spec performs."""
-        return float(self.grid) ** 3 * self.steps
+        """The cell updates one run of this spec performs: grid³ × steps on one level."""
+        nesting = nest(self.grid, self.levels, self.level_cells)
+        return float(nesting.updates_per_step) * self.steps
 
     def refined(self, factor: float, limits: Any = None) -> SimulationSpec:
         """The same flight on a lattice ``factor`` times finer in space and time.
@@ -300,6 +320,8 @@ class SimulationSpec(Contract):
             "steps": self.steps * factor,
             "record_every": self.record_every * factor,
         }
+        if self.level_cells is not None:
+            counts["level_cells"] = self.level_cells * factor
         for name, value in counts.items():
             if abs(value - round(value)) > 1e-9:
                 raise InvalidInput(
@@ -314,6 +336,8 @@ class SimulationSpec(Contract):
             "steps": round(counts["steps"]),
             "record_every": round(counts["record_every"]),
         }
+        if self.level_cells is not None:
+            finer["level_cells"] = round(counts["level_cells"])
         return SimulationSpec.model_validate(finer, context={"limits": limits})
 
 

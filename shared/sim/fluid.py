@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, Any, ClassVar
 import numpy as np
 
 from shared.errors import ConfigurationError
+from shared.nesting import nest
 from shared.sim.lattice import P_SCALE, WALL_RULES, Storage, StorageLayout
 
 if TYPE_CHECKING:
@@ -48,6 +49,8 @@ class Fluid(ABC):
         smagorinsky: float = 0.0,
         positivity: bool = False,
         wall: WallRule = "bounce_back",
+        levels: int = 1,
+        level_cells: int | None = None,
     ) -> None:
         if wall not in WALL_RULES:
             raise ConfigurationError(f"unknown wall rule {wall!r}: known {', '.join(WALL_RULES)}")
@@ -70,6 +73,10 @@ class Fluid(ABC):
         self.total = self.batch * self.cells
         self._host_params = np.zeros((self.batch, PARAMS_WIDTH), np.float32)
         self.current = 0
+        self.nesting = nest(self.n, levels, level_cells)
+        """The lattice's levels (:mod:`shared.nesting`); the state accessors below read and
+        write level 0, the grid (a nested fluid adds its own for the finer levels)."""
+        self.levels = self.nesting.levels
 
     @property
     def _p_numpy(self) -> type:

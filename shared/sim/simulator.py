@@ -16,7 +16,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from shared.errors import SimulationDiverged
+from shared.errors import ConfigurationError, SimulationDiverged
+from shared.nesting import center_of
 from shared.schemas import InitialCondition, SimulationSpec
 from shared.shapes.mesh import TriangleMesh
 from shared.sim.backends import Kernels, SimulatorBackend, select_backend
@@ -74,8 +75,7 @@ def grid_center(n: int) -> np.ndarray:
     """(3,) where the centre of mass sits, in grid coordinates: the domain's centre for an
     even n, half a cell past it for an odd n, so that planes through the centre of mass run
     between lattice nodes (a flat seed never has nodes on its surface at release)."""
-    c = n / 2.0 - 0.5 if n % 2 == 0 else (n - 1) / 2.0 + 0.5
-    return np.full(3, c)
+    return np.full(3, center_of(n))
 
 
 def simulate(
@@ -119,6 +119,13 @@ def simulate_batch(
     flights = [FlightItem(*it) for it in items]
     if not flights:
         return []
+    if spec.levels > 1:
+        # the nested fluid runs (make_fluid(levels=…), docs/studies/refinement.md), but the
+        # seed's cut cells, wall rules and momentum exchange are not on its finest level yet
+        raise ConfigurationError(
+            f"flights on {spec.levels} nested levels are not wired yet: the seed's cut cells "
+            "are not on the finest level; fly levels=1"
+        )
     backend = select_backend(opts.kernels, spec.arch, opts.threads)
     run = _BatchRun(flights, spec, opts, backend)
     return run.run(progress)

@@ -1,6 +1,9 @@
-"""Small test meshes for the simulator's validation (template units, z = 0 plane)."""
+"""Small test meshes (template units, z = 0 plane) and flows for the simulator's
+validation."""
 
 from __future__ import annotations
+
+from typing import Any
 
 import numpy as np
 
@@ -74,3 +77,35 @@ def single_wing(
             b, c, d = a + 1, a + nx, a + nx + 1
             faces += [[a, c, d], [a, d, b]]
     return TriangleMesh(np.asarray(verts), np.asarray(faces, np.int64))
+
+
+def taylor_green(coords: np.ndarray, period: int, u0: float, stream: Any = (0, 0, 0)) -> np.ndarray:
+    """(m, m, m, 3) velocity of a Taylor–Green vortex of the box's period (level-0 cells)
+    at the nodes ``coords`` (m,) of each axis, on a uniform ``stream``."""
+    k = 2 * np.pi / period
+    x, y, _ = np.meshgrid(coords, coords, coords, indexing="ij")
+    u = np.zeros((*x.shape, 3))
+    u[..., 0] = u0 * np.cos(k * x) * np.sin(k * y)
+    u[..., 1] = -u0 * np.sin(k * x) * np.cos(k * y)
+    return u + np.asarray(stream, float)
+
+
+def drive_frame(fluid: Any, accel: np.ndarray, far: np.ndarray, steps: int) -> np.ndarray:
+    """Step ``fluid`` (uniform at ``far`` first) ``steps`` times in a frame accelerating at
+    ``accel`` (lattice units) with the far field following, as a flight's grid does; the far
+    field at the end."""
+    from shared.nesting import center_of
+    from shared.sim.fluid import PARAMS_WIDTH
+
+    params = np.zeros((fluid.batch, PARAMS_WIDTH), np.float32)
+    params[:, 9:12] = center_of(fluid.n)
+    far = np.asarray(far, float).copy()
+    params[:, 0:3], params[:, 3:6] = accel, far
+    fluid.set_params(params)
+    fluid.fill_uniform()
+    for _ in range(steps):
+        params[:, 0:3], params[:, 3:6] = accel, far
+        fluid.set_params(params)
+        fluid.step()
+        far = far - accel
+    return far

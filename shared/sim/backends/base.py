@@ -84,7 +84,9 @@ class SimulatorBackend(ABC):
     def make_fluid(self, n: int, batch: int = 1, **kw: Any) -> Fluid:
         """The air of ``batch`` simulations on an ``n``³ lattice, uniform at rest in the far
         field; ``kw`` as for :class:`shared.sim.fluid.Fluid` (tau, storage, periodic,
-        smagorinsky)."""
+        smagorinsky; ``levels`` > 1 with ``level_cells``: nested lattice levels, which a
+        backend without the coupling's kernels refuses with a :class:`ConfigurationError`,
+        :mod:`shared.sim.levels`)."""
 
     @abstractmethod
     def make_cut_cells(self, n: int, batch: int, surface: Surface, areas: np.ndarray) -> CutCells:

@@ -41,6 +41,10 @@ class NativeBackend(SimulatorBackend):
     def make_fluid(self, n: int, batch: int = 1, **kw: Any) -> Fluid:
         from shared.sim.backends.native.fluid import NativeFluid
 
+        if kw.get("levels", 1) > 1:
+            from shared.sim.backends.native.nested import NestedNativeFluid
+
+            return NestedNativeFluid(n, batch, threads=self.threads, **kw)
         return NativeFluid(n, batch, threads=self.threads, **kw)
 
     def make_cut_cells(self, n: int, batch: int, surface: Surface, areas: np.ndarray) -> CutCells:

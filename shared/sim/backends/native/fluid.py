@@ -6,6 +6,7 @@ from typing import Any
 
 import numpy as np
 
+from shared.errors import ConfigurationError
 from shared.sim.fluid import Fluid
 
 
@@ -18,6 +19,8 @@ class NativeFluid(Fluid):
         from shared.sim.backends.native.library import LatticeArgs
 
         super().__init__(n, batch, **kw)
+        if self.levels != 1:
+            raise ConfigurationError("a NativeFluid is one level: make nested ones with make_fluid")
         self._args = LatticeArgs(
             self.batch,
             self.n,

@@ -8,10 +8,12 @@ int samara_lbm_velocity(int i, int *out);
 int samara_lbm_health(int nb, int cells, const float *m32, double *out);
 int samara_lbm_stream_f16(int nb, int n, const float *src32, const _Float16 *src16, float *dst32,
                           _Float16 *dst16, const float *params, float tau, float smag,
-                          int positivity, float p_scale, int periodic, int threads);
+                          int positivity, float p_scale, int periodic, int border,
+                          int threads);
 int samara_lbm_stream_f32(int nb, int n, const float *src32, const float *src16, float *dst32,
                           float *dst16, const float *params, float tau, float smag,
-                          int positivity, float p_scale, int periodic, int threads);
+                          int positivity, float p_scale, int periodic, int border,
+                          int threads);
 int samara_lbm_walls_f16(int nb, int n, const float *src32, const _Float16 *src16, float *dst32,
                          _Float16 *dst16, const float *params, int n_slots, const int *slot_cell,
                          const int *slot_mask, const float *slot_q, int wall_rule, float tau,
@@ -22,6 +24,33 @@ int samara_lbm_walls_f32(int nb, int n, const float *src32, const float *src16, 
                          const int *slot_mask, const float *slot_q, int wall_rule, float tau,
                          float smag, int positivity, float p_scale, int periodic, int threads,
                          double *wall_load);
+
+/* The coupling of nested levels (levels.c). */
+int samara_level_ghosts_f16(int nb, int nc, const float *a32, const _Float16 *a16,
+                            const float *b32, const _Float16 *b16, float theta, float theta_p,
+                            int nf, int lo,
+                            float *f32, _Float16 *f16, float ratio, const float *shift,
+                            float p_scale, int every, int threads);
+int samara_level_ghosts_f32(int nb, int nc, const float *a32, const float *a16,
+                            const float *b32, const float *b16, float theta, float theta_p,
+                            int nf, int lo,
+                            float *f32, float *f16, float ratio, const float *shift,
+                            float p_scale, int every, int threads);
+int samara_level_restrict_f16(int nb, int nc, float *c32, _Float16 *c16, int nf, int lo,
+                              const float *f32, const _Float16 *f16, const float *g32,
+                              const _Float16 *g16, float p_mix, float ratio,
+                              const float *shift, float p_scale, int order, int threads);
+int samara_level_restrict_f32(int nb, int nc, float *c32, float *c16, int nf, int lo,
+                              const float *f32, const float *f16, const float *g32,
+                              const float *g16, float p_mix, float ratio,
+                              const float *shift, float p_scale, int order, int threads);
+
+int samara_level_flux_f16(int nb, int n, const float *s32, const _Float16 *s16, int side, int lo,
+                          int k, float weight, float p_scale, double *flux, int threads);
+int samara_level_flux_f32(int nb, int n, const float *s32, const float *s16, int side, int lo,
+                          int k, float weight, float p_scale, double *flux, int threads);
+int samara_level_reflux(int nb, int nc, float *c32, int lo, int k, const double *corr,
+                        double *applied, int threads);
 
 /* The cut-link kernel's buffers, kept from call to call (samara_cut_work_new/free). */
 typedef struct samara_cut_work samara_cut_work;

@@ -24,6 +24,7 @@
 #include <string.h>
 
 #include "kernels.h"
+#include "rebuild.h"
 
 /* Cells per vector pass of the z loop: one vector register of floats. Wider than the
  * register, gcc splits every value of the body across several, and with AVX2's 16
@@ -35,75 +36,10 @@
 #endif
 #define NC 15 /* buffered per cell: ρ, vx, vy, vz, |v|², pxx, pyy, pzz, pxy, pxz, pyz, P v*, tr P */
 
-/* The 27 velocities in the order of shared/sim/lattice.py: by |c|₁, then lexicographic. */
-static const int VEL[27][3] = {
-    {0, 0, 0},
-    {-1, 0, 0}, {0, -1, 0}, {0, 0, -1}, {0, 0, 1}, {0, 1, 0}, {1, 0, 0},
-    {-1, -1, 0}, {-1, 0, -1}, {-1, 0, 1}, {-1, 1, 0}, {0, -1, -1}, {0, -1, 1},
-    {0, 1, -1}, {0, 1, 1}, {1, -1, 0}, {1, 0, -1}, {1, 0, 1}, {1, 1, 0},
-    {-1, -1, -1}, {-1, -1, 1}, {-1, 1, -1}, {-1, 1, 1},
-    {1, -1, -1}, {1, -1, 1}, {1, 1, -1}, {1, 1, 1},
-};
-
 int samara_lbm_velocity(int i, int *out) {
     if (i < 0 || i >= 27) return 1;
     for (int a = 0; a < 3; a++) out[a] = VEL[i][a];
     return 0;
-}
-
-static inline float weight_of(int cx, int cy, int cz) {
-    int s = abs(cx) + abs(cy) + abs(cz);
-    return s == 0 ? 8.0f / 27.0f : s == 1 ? 2.0f / 27.0f : s == 2 ? 1.0f / 54.0f : 1.0f / 216.0f;
-}
-
-/* c·(x, y, z) without multiplying by zero (0·x cannot be folded away under IEEE rules). */
-static inline float dot_c(int cx, int cy, int cz, float x, float y, float z) {
-    float r = 0.0f;
-    if (cx) r += cx > 0 ? x : -x;
-    if (cy) r += cy > 0 ? y : -y;
-    if (cz) r += cz > 0 ? z : -z;
-    return r;
-}
-
-/* f_i from a cell's moments: the third-order Hermite equilibrium plus the non-equilibrium
- * part, recursively regularised (Malaspinas 2015): the second-order coefficient P and the
- * third-order one it implies, a3 = sym(v* ⊗ P) (a3_abg = v_a P_bg + v_b P_ag + v_g P_ab),
- * whose D3Q27 share 4.5 w_i H3(c_i):a3 is 4.5 w_i (3 e H2(c_i):P − 2 c_i·(P v*)), e = c_i·v*.
- * Without the a3 term (the plain regularised rebuild) a uniform stream at the flight τ is
- * linearly unstable from Mach ≈ 0.05 up (docs/studies/divergence.md). (qx, qy, qz) = P v*
- * and tr = tr P, once per cell: the streaming buffers them with the row. The diagonal of
- * H2(c):P is written through tr so that each velocity reads as few stored values as it can
- * (a corner none of P's diagonal, an edge one): the z loop is bound by those reads. */
-static inline float rebuild_q(int cx, int cy, int cz, float r, float vx, float vy, float vz,
-                              float v2, float pxx, float pyy, float pzz, float pxy, float pxz,
-                              float pyz, float qx, float qy, float qz, float tr) {
-    const float e = dot_c(cx, cy, cz, vx, vy, vz);
-    const float poly = 1.0f + e * (3.0f + e * (4.5f + 4.5f * e)) - v2 * (1.5f + 4.5f * e);
-    const int k = abs(cx) + abs(cy) + abs(cz);
-    float d; /* Σ_a c_a² P_aa − tr/3 */
-    if (k == 0)
-        d = -tr / 3.0f;
-    else if (k == 1)
-        d = (cx ? pxx : cy ? pyy : pzz) - tr / 3.0f;
-    else if (k == 2)
-        d = 2.0f * tr / 3.0f - (!cx ? pxx : !cy ? pyy : pzz);
-    else
-        d = 2.0f * tr / 3.0f;
-    float hp = 4.5f * d;
-    if (cx && cy) hp += 9.0f * (float)(cx * cy) * pxy;
-    if (cx && cz) hp += 9.0f * (float)(cx * cz) * pxz;
-    if (cy && cz) hp += 9.0f * (float)(cy * cz) * pyz;
-    hp = hp * (1.0f + 3.0f * e) - 9.0f * dot_c(cx, cy, cz, qx, qy, qz);
-    return weight_of(cx, cy, cz) * (r * poly + hp);
-}
-
-/* rebuild_q with P v* computed here (the cut cells' few rebuilds). */
-static inline float rebuild(int cx, int cy, int cz, float r, float vx, float vy, float vz,
-                            float v2, float pxx, float pyy, float pzz, float pxy, float pxz,
-                            float pyz) {
-    return rebuild_q(cx, cy, cz, r, vx, vy, vz, v2, pxx, pyy, pzz, pxy, pxz, pyz,
-                     pxx * vx + pxy * vy + pxz * vz, pxy * vx + pyy * vy + pyz * vz,
-                     pxz * vx + pyz * vy + pzz * vz, pxx + pyy + pzz);
 }
 
 /* m += the shares of f_c and f_−c in the ten raw moments (ρ, j, Π_xx, Π_yy, Π_zz, Π_xy,
@@ -167,15 +103,16 @@ static inline void limit_positive_row(float *orow, int npad) {
     }
 }
 
-/* Regularised collision with Guo forcing of body acceleration g and a Smagorinsky τ;
+/* Regularised collision with Guo forcing of body acceleration g and a Smagorinsky τ, from
+ * the moments of f_i − w_i (ρ − 1, j, Π − I/3: rebuild_q);
  * out: ρ, v*x, v*y, v*z, then P (unscaled). Same formulas as _collide_store in Taichi. */
 static inline void collide(const float *m, float gx, float gy, float gz, float tau, float smag,
                            float *out) {
-    float r = m[0], inv = 1.0f / r;
+    float r1 = m[0], r = 1.0f + r1, inv = 1.0f / r;
     float fx = r * gx, fy = r * gy, fz = r * gz;
     float ux = (m[1] + 0.5f * fx) * inv, uy = (m[2] + 0.5f * fy) * inv;
     float uz = (m[3] + 0.5f * fz) * inv;
-    float third = r / 3.0f;
+    float third = r1 / 3.0f; /* Π_aa − ρ/3 = (Π_aa − 1/3) − (ρ − 1)/3 */
     float nxx = m[4] - third - r * ux * ux + ux * fx;
     float nyy = m[5] - third - r * uy * uy + uy * fy;
     float nzz = m[6] - third - r * uz * uz + uz * fz;
@@ -251,17 +188,8 @@ static inline void scale_f32(const float *s, float *d, int n, float scale) {
 #define narrow_f32 scale_f32
 
 /* The two element types of the second-order moments generate two copies of each kernel. */
-#define PTYPE _Float16
-#define SFX f16
-#include "lbm_body.h"
-#undef PTYPE
-#undef SFX
-
-#define PTYPE float
-#define SFX f32
-#include "lbm_body.h"
-#undef PTYPE
-#undef SFX
+#define BODY "lbm_body.h"
+#include "per_type.h"
 
 int samara_lbm_health(int nb, int cells, const float *m32, double *out) {
     size_t total = (size_t)nb * (size_t)cells;

@@ -7,7 +7,7 @@
 
 /* One padded row (NC components × w cells: ghost cells at 0 and n + 1, far field after
  * them up to w) of cell row (b, x, y, ·): from storage, wrapped when periodic, or far field
- * outside the domain. */
+ * outside the domain. Component 0 is ρ − 1 (what rebuild_q takes). */
 static void NAME(load_row)(float *dst, const float *s32, const PTYPE *s16, size_t total, int b,
                            int x, int y, int n, int w, int periodic, const float *far,
                            float p_inv) {
@@ -23,7 +23,8 @@ static void NAME(load_row)(float *dst, const float *s32, const PTYPE *s16, size_
     for (int k = 0; k < 4; k++) {
         const float *src = s32 + k * total + base;
         float *out = dst + k * w + 1;
-        for (int z = 0; z < n; z++) out[z] = src[z];
+        const float off = k == 0 ? 1.0f : 0.0f;
+        for (int z = 0; z < n; z++) out[z] = src[z] - off;
     }
     for (int z = 1; z <= n; z++)
         dst[4 * w + z] = dst[w + z] * dst[w + z] + dst[2 * w + z] * dst[2 * w + z] +
@@ -62,14 +63,20 @@ static inline void NAME(store_row)(PTYPE *d16, size_t total, size_t base, const 
     for (int k = 0; k < 6; k++) NAME(narrow)(p + k * stride, d16 + k * total + base, n, p_scale);
 }
 
-/* Every cell of every simulation as if no wall were anywhere (walls: samara_lbm_walls). */
+/* Every cell of every simulation as if no wall were anywhere (walls: samara_lbm_walls).
+ * border > 0 (a finer level of nested lattices, shared/nesting.py): the rows of x and y
+ * within border of the edge are left as they are in dst, for the coupling fills them; along
+ * z the vector passes compute those cells anyway, on far-field pulls, and the same fill
+ * overwrites them. */
 int NAME(samara_lbm_stream)(int nb, int n, const float *src32, const PTYPE *src16, float *dst32,
                             PTYPE *dst16, const float *params, float tau, float smag,
-                            int positivity, float p_scale, int periodic, int threads) {
+                            int positivity, float p_scale, int periodic, int border,
+                            int threads) {
     const size_t total = (size_t)nb * n * n * n;
     /* The z loop runs over whole vectors: npad lanes, the ones past n computed on far-field
      * padding and dropped; a scalar remainder loop would cost as much as a vector pass. */
-    const int npad = (n + LANES - 1) / LANES * LANES, w = npad + 2, units = nb * n;
+    const int inner = n - 2 * border;
+    const int npad = (n + LANES - 1) / LANES * LANES, w = npad + 2, units = nb * inner;
     const size_t row_floats = (size_t)NC * w;
     const float p_inv = 1.0f / p_scale;
     int status = 0;
@@ -83,16 +90,16 @@ int NAME(samara_lbm_stream)(int nb, int n, const float *src32, const PTYPE *src1
 #pragma omp for schedule(static)
         for (int u = 0; u < units; u++) {
             if (buf == NULL) continue;
-            const int b = u / n, x = u % n;
+            const int b = u / inner, x = border + u % inner;
             const float *pb = params + 12 * b;
             const float gx = -pb[0], gy = -pb[1], gz = -pb[2];
-            const float far[NC] = {1.0f, pb[3], pb[4], pb[5],
+            const float far[NC] = {0.0f, pb[3], pb[4], pb[5], /* ρ − 1 first */
                                    pb[3] * pb[3] + pb[4] * pb[4] + pb[5] * pb[5],
                                    0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f,
                                    0.0f, 0.0f, 0.0f, 0.0f};
             /* ring of rows: slot (a, y' mod 3) holds row (x − 1 + a, y') */
-            for (int y = 0; y < n; y++) {
-                for (int yy = (y == 0 ? -1 : y + 1); yy <= y + 1; yy++)
+            for (int y = border; y < n - border; y++) {
+                for (int yy = (y == border ? y - 1 : y + 1); yy <= y + 1; yy++)
                     for (int a = 0; a < 3; a++)
                         NAME(load_row)(buf + (a * 3 + (yy + 3) % 3) * row_floats, src32, src16,
                                        total, b, x - 1 + a, yy, n, w, periodic, far,
@@ -234,7 +241,8 @@ int NAME(samara_lbm_walls)(int nb, int n, const float *src32, const PTYPE *src16
                             nb_m[1] * nb_m[1] + nb_m[2] * nb_m[2] + nb_m[3] * nb_m[3], nb_m[4],
                             nb_m[5], nb_m[6], nb_m[7], nb_m[8], nb_m[9]);
             }
-            accumulate_pair(cx, cy, cz, f, f, m);
+            const float g = f - weight_of(cx, cy, cz); /* collide() takes f_i − w_i */
+            accumulate_pair(cx, cy, cz, g, g, m);
         }
         float o[10];
         collide(m, gx, gy, gz, tau, smag, o);

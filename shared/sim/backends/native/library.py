@@ -1,4 +1,5 @@
-"""The CPU simulation kernels in C (``lbm.c``, ``cut.c``), built on first use and cached.
+"""The CPU simulation kernels in C (``lbm.c``, ``levels.c``, ``cut.c``), built on first use
+and cached.
 
 Same physics and the same storage layout as the Taichi kernels of
 :mod:`shared.sim.backends.taichi` (see :mod:`shared.sim.backends.taichi.stream` for the
@@ -38,12 +39,24 @@ def _declare(lib: ctypes.CDLL) -> None:
     for sfx in ("f16", "f32"):
         fn = getattr(lib, f"samara_lbm_stream_{sfx}")
         fn.argtypes = [_i32, _i32, _ptr, _ptr, _ptr, _ptr, _ptr, _f32, _f32, _i32, _f32, _i32]
-        fn.argtypes += [_i32]
+        fn.argtypes += [_i32, _i32]
+        fn.restype = _i32
+        fn = getattr(lib, f"samara_level_ghosts_{sfx}")
+        fn.argtypes = [_i32, _i32, _ptr, _ptr, _ptr, _ptr, _f32, _f32, _i32, _i32, _ptr, _ptr]
+        fn.argtypes += [_f32, _ptr, _f32, _i32, _i32]
+        fn.restype = _i32
+        fn = getattr(lib, f"samara_level_restrict_{sfx}")
+        fn.argtypes = [_i32, _i32, _ptr, _ptr, _i32, _i32, _ptr, _ptr, _ptr, _ptr, _f32, _f32]
+        fn.argtypes += [_ptr, _f32, _i32, _i32]
+        fn.restype = _i32
+        fn = getattr(lib, f"samara_level_flux_{sfx}")
+        fn.argtypes = [_i32, _i32, _ptr, _ptr, _i32, _i32, _i32, _f32, _f32, _ptr, _i32]
         fn.restype = _i32
         fn = getattr(lib, f"samara_lbm_walls_{sfx}")
         fn.argtypes = [_i32, _i32, _ptr, _ptr, _ptr, _ptr, _ptr, _i32, _ptr, _ptr, _ptr]
         fn.argtypes += [_i32, _f32, _f32, _i32, _f32, _i32, _i32, _ptr]
         fn.restype = _i32
+    lib.samara_level_reflux.argtypes = [_i32, _i32, _ptr, _i32, _i32, _ptr, _ptr, _i32]
     lib.samara_lbm_health.argtypes = [_i32, _i32, _ptr, _ptr]
     lib.samara_lbm_velocity.argtypes = [_i32, _ptr]
     lib.samara_cut_links.argtypes = [_i32, _i32, _ptr, _ptr, _ptr, _ptr, _ptr, _i32, _ptr]
@@ -70,7 +83,12 @@ def _declare(lib: ctypes.CDLL) -> None:
 
 
 LIBRARY = NativeLibrary(
-    "sim", SOURCE_DIR, ("lbm.c", "cut.c"), ("kernels.h", "lbm_body.h"), COMPILE_FLAGS, _declare
+    "sim",
+    SOURCE_DIR,
+    ("lbm.c", "levels.c", "cut.c"),
+    ("kernels.h", "rebuild.h", "per_type.h", "lbm_body.h", "levels_body.h"),
+    COMPILE_FLAGS,
+    _declare,
 )
 """The simulation kernel library."""
 
@@ -115,16 +133,20 @@ class LatticeArgs:
         half: bool,
         periodic: bool,
         threads: int | None,
+        border: int = 0,
     ) -> None:
         self.batch, self.n, self.tau, self.smag, self.p_scale = batch, n, tau, smag, p_scale
         self.positivity, self.wall_rule = int(positivity), int(wall_rule)
         self.p_dtype: type = np.float16 if half else np.float32
         self.periodic, self.threads = int(periodic), int(threads or 0)
+        self.border = int(border)
+        """Rows at each edge of x and y that :meth:`stream` leaves alone (a finer level's
+        ghost layer, filled by :class:`CouplingArgs`)."""
         self.total = batch * n**3
+        self.sfx = "f16" if half else "f32"
         lib = LIBRARY.load()
-        sfx = "f16" if half else "f32"
-        self._stream = getattr(lib, f"samara_lbm_stream_{sfx}")
-        self._walls = getattr(lib, f"samara_lbm_walls_{sfx}")
+        self._stream = getattr(lib, f"samara_lbm_stream_{self.sfx}")
+        self._walls = getattr(lib, f"samara_lbm_walls_{self.sfx}")
         self._health = lib.samara_lbm_health
 
     def bind(self, arrays: StateArrays) -> tuple[int, ...]:
@@ -153,6 +175,7 @@ class LatticeArgs:
             self.positivity,
             self.p_scale,
             self.periodic,
+            self.border,
             self.threads,
         )
         _ok(status, "stream")
@@ -192,6 +215,146 @@ class LatticeArgs:
             _p(m32, np.float32, 4 * self.total),
             _p(out, np.float64, 4 * self.batch),
         )
+
+
+LevelArrays = tuple[np.ndarray, np.ndarray]
+"""(m32, m16): one stored state of a level."""
+
+
+class CouplingArgs:
+    """The coupling of a finer level (:class:`LatticeArgs` ``fine``, its block from parent
+    node ``lo``) to its parent (``coarse``), for the C calls of ``levels.c``."""
+
+    def __init__(self, coarse: LatticeArgs, fine: LatticeArgs, lo: int) -> None:
+        if coarse.sfx != fine.sfx or coarse.batch != fine.batch:
+            raise ConfigurationError("coupled levels need the same storage and batch")
+        self.coarse, self.fine, self.lo = coarse, fine, int(lo)
+        self.cells = (fine.n - 2) // 2
+        lib = LIBRARY.load()
+        self._ghosts = getattr(lib, f"samara_level_ghosts_{coarse.sfx}")
+        self._restrict = getattr(lib, f"samara_level_restrict_{coarse.sfx}")
+        self._flux = getattr(lib, f"samara_level_flux_{coarse.sfx}")
+        self._reflux = lib.samara_level_reflux
+        shell = self.cells + 2
+        self.flux = np.zeros((coarse.batch, shell, shell, shell, 4), np.float64)
+        """The interface's exchange of one parent step, per parent node around the block
+        (``levels.c``: samara_level_flux)."""
+        self._corr, self._applied, self._carry = (
+            np.zeros((coarse.batch, 4), np.float64) for _ in range(3)
+        )
+
+    def _state(self, args: LatticeArgs, arrays: LevelArrays) -> tuple[int, int]:
+        m32, m16 = arrays
+        return _p(m32, np.float32, 4 * args.total), _p(m16, args.p_dtype, 6 * args.total)
+
+    def ghosts(
+        self,
+        before: LevelArrays,
+        after: LevelArrays,
+        theta: float,
+        fine: LevelArrays,
+        ratio: float,
+        shift: np.ndarray,
+        every: bool = False,
+        theta_p: float | None = None,
+    ) -> None:
+        """Fill the finer level's ghost layer (``every``: all its nodes) in ``fine`` from
+        the parent at its time t + ``theta``, between ``before`` (t) and ``after`` (t + 1);
+        its stress at t + ``theta_p`` (None: ``theta``)."""
+        c, f = self.coarse, self.fine
+        status = self._ghosts(
+            c.batch,
+            c.n,
+            *self._state(c, before),
+            *self._state(c, after),
+            float(theta),
+            float(theta if theta_p is None else theta_p),
+            f.n,
+            self.lo,
+            *self._state(f, fine),
+            float(ratio),
+            _p(shift, np.float32, 3 * c.batch),
+            c.p_scale,
+            int(every),
+            c.threads,
+        )
+        _ok(status, "level ghost")
+
+    def restrict(
+        self,
+        coarse: LevelArrays,
+        fine: LevelArrays,
+        ratio: float,
+        shift: np.ndarray,
+        earlier: LevelArrays | None = None,
+        p_mix: float = 0.0,
+        order: int = 4,
+    ) -> None:
+        """The parent's covered nodes in ``coarse`` from the finer level's nodes in ``fine``
+        (the stress mixed with ``p_mix`` of the finer level's ``earlier`` state) by the
+        filter of ``order`` 4 (cubic, four nodes an axis) or 2 (the children's mean)."""
+        if order not in (2, 4):
+            raise ConfigurationError(f"restriction order {order}: 2 or 4")
+        c, f = self.coarse, self.fine
+        status = self._restrict(
+            c.batch,
+            c.n,
+            *self._state(c, coarse),
+            f.n,
+            self.lo,
+            *self._state(f, fine),
+            *self._state(f, fine if earlier is None else earlier),
+            float(p_mix),
+            float(ratio),
+            _p(shift, np.float32, 3 * c.batch),
+            c.p_scale,
+            int(order),
+            c.threads,
+        )
+        _ok(status, "level restriction")
+
+    def exchange(self, side: int, state: LevelArrays) -> None:
+        """Add one side's exchange across the interface to :attr:`flux`: the parent's
+        (``side`` 0, its state at t) or one half step of the finer level's (1)."""
+        args = self.coarse if side == 0 else self.fine
+        status = self._flux(
+            args.batch,
+            args.n,
+            *self._state(args, state),
+            int(side),
+            self.lo,
+            self.cells,
+            1.0 if side == 0 else 0.125,
+            args.p_scale,
+            _p(self.flux, np.float64),
+            args.threads,
+        )
+        _ok(status, "level flux")
+
+    def reflux(self, coarse: LevelArrays) -> None:
+        """Take :attr:`flux`, summed over the interface and spread evenly over the parent's
+        nodes around the block, away from them (its state at t + 1) and clear it: the
+        interface then moves as much mass and momentum out of the parent as the finer
+        level takes in."""
+        c = self.coarse
+        shell = (self.cells + 2) ** 3 - self.cells**3
+        # what float32 could not take last time comes first (ρ ≈ 1 holds 10⁻⁷ a node: the
+        # same rounding of the same small correction everywhere would add up)
+        want = self.flux.sum(axis=(1, 2, 3)) + self._carry
+        self._corr[...] = want / shell
+        status = self._reflux(
+            c.batch,
+            c.n,
+            _p(coarse[0], np.float32, 4 * c.total),
+            self.lo,
+            self.cells,
+            _p(self._corr, np.float64, 4 * c.batch),
+            _p(self._applied, np.float64, 4 * c.batch),
+            c.threads,
+        )
+        _ok(status, "level reflux")
+        self._carry[...] = want - self._applied
+        self.flux[...] = 0.0
 
 
 class CutArgs:

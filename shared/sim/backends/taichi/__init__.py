@@ -11,6 +11,7 @@ from __future__ import annotations
 import importlib.util
 from typing import TYPE_CHECKING, Any
 
+from shared.errors import ConfigurationError
 from shared.sim.backends.base import SimulatorBackend
 
 if TYPE_CHECKING:
@@ -46,6 +47,13 @@ class TaichiBackend(SimulatorBackend):
     def make_fluid(self, n: int, batch: int = 1, **kw: Any) -> Fluid:
         from shared.sim.backends.taichi.fluid import TaichiFluid
 
+        if kw.get("levels", 1) > 1:
+            # the nested levels' coupling (shared.sim.levels) has C kernels only: a Taichi
+            # version of backends/native/levels.c and nested.py plugs in here
+            raise ConfigurationError(
+                f"the taichi kernels run one lattice level, not {kw['levels']}: nested "
+                "levels run on the native kernels (kernels='native', on the CPU)"
+            )
         return TaichiFluid(n, batch, **kw)
 
     def make_cut_cells(self, n: int, batch: int, surface: Surface, areas: np.ndarray) -> CutCells:

@@ -59,11 +59,13 @@ def _dot_c(i: ti.template(), x, y, z):
 
 
 @ti.func
-def _rebuild(i: ti.template(), r, vx, vy, vz, v2, pxx, pyy, pzz, pxy, pxz, pyz):
-    """f_i of a cell from its moments: the third-order Hermite equilibrium and the
-    non-equilibrium P with the third-order coefficient it implies (v2 = |v|²)."""
+def _deviation(i: ti.template(), r, vx, vy, vz, v2, pxx, pyy, pzz, pxy, pxz, pyz):
+    """f_i − w_i of a cell from its moments: the third-order Hermite equilibrium and the
+    non-equilibrium P with the third-order coefficient it implies (v2 = |v|²). The streaming
+    sums these small deviations, not f_i ≈ w_i, so that ρ − 1 and Π − I/3 keep their bits
+    (see rebuild_q in backends/native/rebuild.h)."""
     e = _dot_c(i, vx, vy, vz)
-    poly = 1.0 + e * (3.0 + e * (4.5 + 4.5 * e)) - v2 * (1.5 + 4.5 * e)
+    poly1 = e * (3.0 + e * (4.5 + 4.5 * e)) - v2 * (1.5 + 4.5 * e)
     hp = (
         ti.static(_H2_DIAG[i][0]) * pxx
         + ti.static(_H2_DIAG[i][1]) * pyy
@@ -75,7 +77,7 @@ def _rebuild(i: ti.template(), r, vx, vy, vz, v2, pxx, pyy, pzz, pxy, pxz, pyz):
         hp += ti.static(_H2_OFF[i][1]) * pxz
     if ti.static(_H2_OFF[i][2] != 0.0):
         hp += ti.static(_H2_OFF[i][2]) * pyz
-    # the third-order non-equilibrium share, recursively regularised (see lbm.c's rebuild):
+    # the third-order non-equilibrium share, recursively regularised (see native/rebuild.h):
     # 4.5 H3(c_i):sym(v ⊗ P) = 4.5 (3 e H2(c_i):P − 2 c_i·P·v)
     cpv = _dot_c(
         i,
@@ -84,7 +86,14 @@ def _rebuild(i: ti.template(), r, vx, vy, vz, v2, pxx, pyy, pzz, pxy, pxz, pyz):
         pxz * vx + pyz * vy + pzz * vz,
     )
     hp = hp * (1.0 + 3.0 * e) - 9.0 * cpv
-    return ti.static(WEIGHTS[i]) * (r * poly + hp)
+    r1 = r - 1.0
+    return ti.static(WEIGHTS[i]) * (r1 + (1.0 + r1) * poly1 + hp)
+
+
+@ti.func
+def _rebuild(i: ti.template(), r, vx, vy, vz, v2, pxx, pyy, pzz, pxy, pxz, pyz):
+    """f_i itself (the walls' exchange)."""
+    return ti.static(WEIGHTS[i]) + _deviation(i, r, vx, vy, vz, v2, pxx, pyy, pzz, pxy, pxz, pyz)
 
 
 @ti.func
@@ -106,7 +115,8 @@ def _load(src32: ti.template(), src16: ti.template(), c, p_inv):
 
 @ti.func
 def _accumulate(i: ti.template(), f, m: ti.template()):
-    """Add f_i to the ten raw moments m = (ρ, j, Π_xx, Π_yy, Π_zz, Π_xy, Π_xz, Π_yz)."""
+    """Add f = f_i − w_i to the ten moments m = (ρ − 1, j, Π_xx − 1/3, Π_yy − 1/3,
+    Π_zz − 1/3, Π_xy, Π_xz, Π_yz)."""
     cx, cy, cz = ti.static(VELOCITIES[i])
     m[0] += f
     if ti.static(cx != 0):
@@ -175,13 +185,14 @@ def _collide_store(
     stress (Hou et al. 1996): τ_eff = (τ + sqrt(τ² + 18·√2·C²·|Π_neq|/ρ)) / 2, C² = smag;
     with ``positivity`` non-zero the stored P is scaled by :func:`_positive_share`.
     """
-    r = m[0]
+    r1 = m[0]  # the moments of f_i − w_i (_accumulate)
+    r = 1.0 + r1
     inv = 1.0 / r
     fx, fy, fz = r * gx, r * gy, r * gz
     ux = (m[1] + 0.5 * fx) * inv
     uy = (m[2] + 0.5 * fy) * inv
     uz = (m[3] + 0.5 * fz) * inv
-    third = r / 3.0
+    third = r1 / 3.0  # Π_aa − ρ/3 = (Π_aa − 1/3) − (ρ − 1)/3
     # non-equilibrium second moments, with the forcing's half-step share added back
     nxx = m[4] - third - r * ux * ux + ux * fx
     nyy = m[5] - third - r * uy * uy + uy * fy
@@ -278,7 +289,7 @@ def _general_cell(
     m = ti.Vector([0.0] * 10)
     for i in ti.static(range(27)):
         cx, cy, cz = ti.static(VELOCITIES[i])
-        f = 0.0
+        f = 0.0  # f_i − w_i
         blocked = False
         if ti.static(i != 0):
             blocked = (mask >> i) & 1 != 0
@@ -307,6 +318,7 @@ def _general_cell(
             load += ti.Vector(
                 [dpx, dpy, dpz, hy * dpz - hz * dpy, hz * dpx - hx * dpz, hx * dpy - hy * dpx]
             )
+            f -= ti.static(WEIGHTS[i])
         else:
             xn, yn, zn = x - cx, y - cy, z - cz
             inside = True
@@ -318,11 +330,11 @@ def _general_cell(
                 r, vx, vy, vz, pxx, pyy, pzz, pxy, pxz, pyz = _load(
                     src32, src16, ((b * n + xn) * n + yn) * n + zn, p_inv
                 )
-                f = _rebuild(
+                f = _deviation(
                     i, r, vx, vy, vz, vx * vx + vy * vy + vz * vz, pxx, pyy, pzz, pxy, pxz, pyz
                 )
             else:
-                f = _rebuild(i, 1.0, fx0, fy0, fz0, far_v2, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+                f = _deviation(i, 1.0, fx0, fy0, fz0, far_v2, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
         _accumulate(i, f, m)
     if s >= 0:
         for k in ti.static(range(6)):
@@ -367,7 +379,7 @@ def stream_bulk(
                     c - (ti.static(cx) * nn + ti.static(cy) * n + ti.static(cz)),
                     p_inv,
                 )
-                f = _rebuild(
+                f = _deviation(
                     i, r, vx, vy, vz, vx * vx + vy * vy + vz * vz, pxx, pyy, pzz, pxy, pxz, pyz
                 )
                 _accumulate(i, f, m)

@@ -1,0 +1,137 @@
+"""Where the finer levels of a nested lattice sit: the arithmetic the contracts validate
+and the simulator's levels are built on (docs/studies/refinement.md).
+
+Level 0 is the grid: n³ nodes at integer coordinates 0 … n − 1, one cell each. Level
+ℓ + 1 halves the spacing (and the time step) of level ℓ over a cube of K × K × K of its
+nodes, [lo, lo + K) on each axis, centred on the centre of mass's place in the grid
+(:func:`center_of`). The refinement is cell-centred: each covered node's cell splits into
+2³ child cells, whose nodes sit at ± 1/4 of a parent spacing from it, so that no finer node
+lies on a coarser one and the centre of mass lies between nodes on every level, as it does
+on one (``shared.sim.simulator.grid_center``). A finer level stores its 2K nodes an edge
+plus one ghost layer around them: 2K + 2 nodes, node j at parent coordinate
+lo − 3/4 + j/2 (the ghosts at j = 0 and 2K + 1).
+
+K is even: the covered block is centred on a point half a cell from a node. Each finer
+level covers K nodes of the level above it (the same K on every level). The interface's
+stencils reach two nodes past the covered block, and those nodes must be neither the
+grid's border layer (where the far field comes in) nor a finer level's ghost layer:
+hence :data:`LEVEL_MARGIN` nodes between the block and the parent's outer layer.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from shared.errors import InvalidInput
+
+MAX_LEVELS = 4
+"""The most levels a lattice may have (level 4 has an eighth of the grid's spacing)."""
+
+LEVEL_MARGIN = 3
+"""Nodes of its parent between a finer level's covered block and the parent's outer node
+(its border layer, or its ghost layer): a ghost's quadratic stencil reaches two past the
+block, and one more keeps it off that layer."""
+
+
+def center_of(n: int) -> float:
+    """Where the centre of mass sits on an n-node axis: the middle for an even n, half a
+    cell past the middle node for an odd n (always between two nodes)."""
+    return n / 2.0 - 0.5 if n % 2 == 0 else (n - 1) / 2.0 + 0.5
+
+
+@dataclass(frozen=True)
+class Nesting:
+    """The levels of one lattice: the grid's edge and each finer level's covered block."""
+
+    grid: int
+    """Nodes along an edge of level 0."""
+    cells: tuple[int, ...]
+    """K of each finer level: nodes of its parent it covers along an edge (even)."""
+
+    @property
+    def levels(self) -> int:
+        return len(self.cells) + 1
+
+    @property
+    def edges(self) -> tuple[int, ...]:
+        """Stored nodes along an edge of each level (a finer level's ghost layer included)."""
+        return (self.grid, *(2 * k + 2 for k in self.cells))
+
+    @property
+    def offsets(self) -> tuple[int, ...]:
+        """lo of each finer level: the first node of its parent it covers."""
+        edges = self.edges
+        return tuple(_first_covered(edges[i], k) for i, k in enumerate(self.cells))
+
+    def interior(self, level: int) -> int:
+        """Nodes along an edge of a level that it updates itself (its ghosts excluded)."""
+        return self.grid if level == 0 else 2 * self.cells[level - 1]
+
+    def origin(self, level: int) -> float:
+        """Level-0 coordinate of node 0 of a level (its spacing is 2⁻ˡᵉᵛᵉˡ)."""
+        x = 0.0
+        for i in range(level):
+            x += (self.offsets[i] - 0.75) * 0.5**i
+        return x
+
+    def coordinates(self, level: int) -> list[float]:
+        """Level-0 coordinate of each node along an edge of a level."""
+        h = 0.5**level
+        return [self.origin(level) + j * h for j in range(self.edges[level])]
+
+    @property
+    def updates_per_step(self) -> int:
+        """Cell updates in one step of level 0: each level's own nodes, 2ˡᵉᵛᵉˡ times."""
+        return sum(self.interior(i) ** 3 * 2**i for i in range(self.levels))
+
+    @property
+    def finest_uniform_updates(self) -> int:
+        """Cell updates of the same step on a uniform lattice of the finest spacing over the
+        grid's box: (n · 2ᴸ⁻¹)³ nodes, 2ᴸ⁻¹ steps."""
+        f = 2 ** (self.levels - 1)
+        return (self.grid * f) ** 3 * f
+
+
+def _first_covered(n: int, k: int) -> int:
+    """lo of a block of k nodes centred on center_of(n)."""
+    return round(center_of(n) - (k - 1) / 2.0)
+
+
+def nest(grid: int, levels: int = 1, level_cells: int | None = None) -> Nesting:
+    """The nesting of ``levels`` levels on a grid of ``grid`` nodes an edge, each finer one
+    covering ``level_cells`` nodes of its parent (None: the largest even number up to half
+    the grid's edge). Raises :class:`InvalidInput` naming what does not fit."""
+    if not 1 <= levels <= MAX_LEVELS:
+        raise InvalidInput(f"levels must be from 1 to {MAX_LEVELS}, got {levels}")
+    if levels == 1:
+        return Nesting(grid, ())
+    k = 2 * (grid // 4) if level_cells is None else level_cells
+    if k < 2 or k % 2:
+        raise InvalidInput(
+            f"level_cells must be an even number of at least 2 (a finer level's block is "
+            f"centred half a cell from a node), got {k}"
+        )
+    cells = (k,) * (levels - 1)
+    nesting = Nesting(grid, cells)
+    for level, (n, lo) in enumerate(zip(nesting.edges, nesting.offsets, strict=False)):
+        room = min(lo, n - lo - k)
+        if room < LEVEL_MARGIN:
+            most = _most_cells(n)
+            where = f"the {grid}³ grid" if level == 0 else f"level {level} ({n} nodes an edge)"
+            raise InvalidInput(
+                f"level {level + 1} of {k} cells does not fit {where}: its block leaves "
+                f"{room} nodes to the outer layer and the interface needs {LEVEL_MARGIN}; "
+                f"at most {most} cells fit there" + (", and 2 is the least" if most < 2 else "")
+            )
+    return nesting
+
+
+def _most_cells(n: int) -> int:
+    """The largest even K whose centred block keeps LEVEL_MARGIN nodes on an n-node axis."""
+    k = n
+    while k >= 2:
+        lo = _first_covered(n, k)
+        if k % 2 == 0 and min(lo, n - lo - k) >= LEVEL_MARGIN:
+            return k
+        k -= 1
+    return 0
