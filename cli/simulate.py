@@ -283,6 +283,12 @@ def _kernels(name: str) -> Kernels:
         raise InvalidInput(f"--kernels: {exc}") from None
 
 
+LEVELS_HELP = (
+    "nested lattice levels (SimulationSpec.levels); above 1 the air alone is timed, without "
+    "a seed, against the uniform lattice of the finest spacing"
+)
+
+
 @bench_app.command("lbm")
 def bench_lbm_command(
     grid: int = typer.Option(41, "--grid", help="lattice edge in cells"),
@@ -292,11 +298,29 @@ def bench_lbm_command(
     arch: str = typer.Option("cpu", "--arch", help="cpu, cuda or auto"),
     mesh: Path | None = typer.Option(None, "--mesh", help="fly this mesh instead"),
     kernels: str | None = typer.Option(None, "--kernels", help=KERNELS_HELP),
+    levels: int = typer.Option(1, "--levels", help=LEVELS_HELP),
     as_json: bool = typer.Option(False, "--json", help="print one JSON object"),
 ) -> None:
     """The full coupled step (lattice + cut cells + rigid body): MLUPS and ms per step."""
     with command_errors():
         from services.bench.lbm import bench_lbm
+
+        if levels != 1:
+            from services.bench.levels import bench_levels
+
+            emit(
+                bench_levels(
+                    grid,
+                    levels,
+                    None,
+                    steps,
+                    repeats,
+                    settings().cpu_threads,
+                    _kernels(kernels or "native"),
+                ),
+                as_json,
+            )
+            return
 
         for name, value, low in (
             ("--grid", grid, 8),

@@ -217,6 +217,16 @@ def test_bench_lbm_prints_one_json_object(taichi_cpu: str) -> None:
     assert payload["steps_run"] == [5, 5] and payload["diverged"] == []
 
 
+def test_bench_lbm_times_nested_levels_against_the_uniform_finest_lattice() -> None:
+    payload = cli_json("bench lbm --grid 16 --steps 2 --repeats 1 --levels 2")
+    assert payload["levels"] == 2 and payload["edges"] == [16, 18]
+    assert payload["cell_updates_per_step"] == 16**3 + 2 * 16**3
+    assert payload["uniform_finest_grid"] == 32
+    assert payload["uniform_finest_cell_updates_per_step"] == 2 * 32**3
+    for key in ("mlups", "uniform_finest_mlups", "time_ratio"):
+        assert np.isfinite(payload[key]) and payload[key] > 0
+
+
 def test_bench_lbm_counts_the_steps_a_diverged_flight_really_ran(
     monkeypatch: pytest.MonkeyPatch, taichi_cpu: str
 ) -> None:
