@@ -202,7 +202,9 @@ def test_starting_from_the_parent_interpolates_every_finer_node() -> None:
     _, v, _ = fluid.level_state(1)
     exact = taylor_green(np.asarray(fluid.nesting.coordinates(1)), n, 0.02, STREAM)
     k = 2 * np.pi / n
-    assert np.abs(v[0] - exact).max() < 0.02 * k**3  # 0.039 k³ u₀ a component, at most
+    # quadratic interpolation at a quarter spacing: |s(s² − 1)/6| = 0.039 of the third
+    # derivative (u₀k³ here) on each of the two axes the vortex varies along
+    assert np.abs(v[0] - exact).max() < 2 * 0.039 * 0.02 * k**3
 
 
 def test_nested_levels_are_repeatable_on_any_thread_count() -> None:
