@@ -53,7 +53,13 @@ def test_the_overview_lists_every_experiment_with_its_budget_and_verdict(tmp_pat
     assert sections == {e.section for e in EXPERIMENTS.values()}
     assert rows["9.4 boomerang"][1:4] == ["not yet run", "–", "–"]
     # the budget is the study's own against its task file's and the protocol's
-    assert rows["9.1 descent"][1] == "70 of 100 iterations, 4 of 12 re-flights"
+    index = json.loads((ROOT / "docs" / "results" / "overview.json").read_text())
+    (first,) = index["experiments"][0]["studies"]
+    recorded = json.loads((ROOT / first["path"]).read_text())
+    expected = (
+        f"{recorded['iterations']} of 100 iterations, {recorded['reflights']} of 12 re-flights"
+    )
+    assert rows["9.1 descent"][1] == expected
     assert rows["9.1 descent"][2] == "reproduction"
     # a study that ends with the paired comparison shows its verdict (here make run's study,
     # which has one, entered in the index as a second 9.1 study)
