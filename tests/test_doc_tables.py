@@ -170,3 +170,44 @@ def test_an_overview_naming_a_missing_study_is_refused_with_its_path(tmp_path: P
     (tmp_path / "gone.json").write_text("{")
     with pytest.raises(InvalidInput, match=r"cannot read .*index\.json: .*gone\.json"):
         render("paper-overview", Path("index.json"), tmp_path)
+
+
+def _anatomy_seed(key: str, found: bool, coms: tuple[float, float, float]) -> dict[str, object]:
+    models = {
+        m: {"nut_along_span": 0.05 * i, "com_along_span": c}
+        for i, (m, c) in enumerate(zip(("shell", "paper", "natural"), coms, strict=True))
+    }
+    return {"key": key, "vertices": 5000, "nut_found": found, "vein_vertices": 0, "models": models}
+
+
+def test_the_anatomy_table_gives_each_models_centre_of_mass_along_the_span(
+    tmp_path: Path,
+) -> None:
+    seeds = [_anatomy_seed("seed70", True, (0.4835, 0.2598, 0.4119))]
+    seeds.append(_anatomy_seed("disk", False, (0.5, 0.5, 0.5)))
+    seeds[0]["vein_vertices"] = 868
+    (tmp_path / "anatomy.json").write_text(json.dumps({"seeds": seeds}))
+    lines = render("mass-model-anatomy", Path("anatomy.json"), tmp_path).splitlines()
+    assert lines[0].count("|") == 8 and "`natural` nut along the span" in lines[0]
+    assert lines[2] == "| seed70 | yes | 868 of 5000 | 10 % | 48 % | 26 % | 41 % |"
+    assert lines[3].startswith("| disk | no (area centroid) | 0 of 5000 |")
+
+
+def test_the_taylor_green_table_pairs_the_constants_of_each_lattice(tmp_path: Path) -> None:
+    def run(grid: int, u0: float, c: float, ratio: float) -> dict[str, object]:
+        return {
+            "grid": grid,
+            "steps": 10,
+            "u0": u0,
+            "smagorinsky": c,
+            "ratio": ratio,
+            "energy_fall": 0.0712 if c == 0 else 0.3,
+        }
+
+    runs = [run(16, 0.02, 0.14, 4.49), run(16, 0.02, 0.0, 1.0312), run(32, 0.005, 0.0, 0.991)]
+    report = {"default_smagorinsky": 0.0, "runs": runs}
+    (tmp_path / "tg.json").write_text(json.dumps(report))
+    lines = render("taylor-green-decay", Path("tg.json"), tmp_path).splitlines()
+    assert "rate / molecular, C = 0.14 | rate / molecular, C = 0 |" in lines[0]
+    assert lines[2] == "| 16³ | 10 | 0.020 | 4.490 | 1.031 | 7.1 % |"
+    assert lines[3] == "| 32³ | 10 | 0.005 | – | 0.991 | 7.1 % |"

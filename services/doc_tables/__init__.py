@@ -36,7 +36,13 @@ from services.doc_tables.paper import (
     paper_validation,
     read_overview,
 )
-from services.doc_tables.studies import divergence_sweep, fidelity_study, optimiser_comparison
+from services.doc_tables.studies import (
+    divergence_sweep,
+    fidelity_study,
+    mass_model_anatomy,
+    optimiser_comparison,
+    taylor_green_decay,
+)
 from shared.errors import InvalidInput
 
 BLOCK = re.compile(
@@ -89,6 +95,12 @@ TABLE_KINDS: dict[str, TableKind] = {
         TableKind("optimizers", "samara study optimizers' report", optimiser_comparison),
         TableKind("fidelity", "samara study fidelity's summary.json", fidelity_study),
         TableKind("divergence-sweep", "docs/data/divergence/collect.py's JSON", divergence_sweep),
+        TableKind(
+            "mass-model-anatomy", "docs/data/mass-models/anatomy.py's JSON", mass_model_anatomy
+        ),
+        TableKind(
+            "taylor-green-decay", "docs/data/mass-models/viscosity.py's JSON", taylor_green_decay
+        ),
         TableKind(
             "peer",
             "tools/peer/run.py's folder of flight records",

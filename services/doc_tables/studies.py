@@ -1,5 +1,6 @@
 """The other studies' tables: ``samara study optimizers``' comparison, ``samara study
-fidelity``'s seeds and the divergence sweep's flights, each from the JSON its study wrote."""
+fidelity``'s seeds, the divergence sweep's flights, the mass models' anatomy and the
+subgrid term's Taylor–Green decay, each from the JSON its study or script wrote."""
 
 from __future__ import annotations
 
@@ -110,5 +111,67 @@ def divergence_sweep(sweep: dict[str, Any]) -> str:
         "highest lattice Mach",
         "descent (m/s)",
         "mean abs ω_z over the tail (rad/s)",
+    )
+    return table(header, rows)
+
+
+def _span_share(value: float) -> str:
+    return f"{number(100 * value, 0)} %"
+
+
+def mass_model_anatomy(anatomy: dict[str, Any]) -> str:
+    """``docs/data/mass-models/anatomy.py``'s JSON: per seed whether a bulb stands out and
+    the vein's size (``shared.sim.anatomy``), where the ``natural`` nut lies along the span
+    and the centre of mass of each mass model along it (0 % the root, 100 % the tip)."""
+    models = ("shell", "paper", "natural")
+    rows: list[tuple[object, ...]] = []
+    for s in anatomy["seeds"]:
+        found = s["models"]["natural"]
+        rows.append(
+            (
+                s["key"],
+                "yes" if s["nut_found"] else "no (area centroid)",
+                f"{s['vein_vertices']} of {s['vertices']}",
+                _span_share(found["nut_along_span"]),
+                *(_span_share(s["models"][m]["com_along_span"]) for m in models),
+            )
+        )
+    header = (
+        "seed",
+        "bulb found",
+        "vein vertices",
+        "`natural` nut along the span",
+        *(f"centre of mass, `{m}`" for m in models),
+    )
+    return table(header, rows)
+
+
+def taylor_green_decay(report: dict[str, Any]) -> str:
+    """``docs/data/mass-models/viscosity.py``'s JSON: per lattice and amplitude the energy
+    decay rate of the Taylor–Green vortex over the molecular 2ν|k|², for each Smagorinsky
+    constant flown, and the share of its energy lost at the default constant."""
+    constants = sorted({r["smagorinsky"] for r in report["runs"]}, reverse=True)
+    cases: dict[tuple[int, int, float], dict[float, dict[str, Any]]] = {}
+    for r in report["runs"]:
+        cases.setdefault((r["grid"], r["steps"], r["u0"]), {})[r["smagorinsky"]] = r
+    default = report["default_smagorinsky"]
+    rows: list[tuple[object, ...]] = []
+    for (grid, steps, u0), by_c in cases.items():
+        fall = by_c[default]["energy_fall"] if default in by_c else None
+        rows.append(
+            (
+                f"{grid}³",
+                steps,
+                number(u0, 3),
+                *(number(by_c[c]["ratio"], 3) if c in by_c else "–" for c in constants),
+                "–" if fall is None else f"{number(100 * fall, 1)} %",
+            )
+        )
+    header = (
+        "lattice",
+        "steps",
+        "u₀ (lattice)",
+        *(f"rate / molecular, C = {c:g}" for c in constants),
+        f"energy lost at C = {default:g}",
     )
     return table(header, rows)
