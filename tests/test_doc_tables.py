@@ -188,8 +188,8 @@ def test_the_anatomy_table_gives_each_models_centre_of_mass_along_the_span(
     seeds[0]["vein_vertices"] = 868
     (tmp_path / "anatomy.json").write_text(json.dumps({"seeds": seeds}))
     lines = render("mass-model-anatomy", Path("anatomy.json"), tmp_path).splitlines()
-    assert lines[0].count("|") == 8 and "`natural` nut along the span" in lines[0]
-    assert lines[2] == "| seed70 | yes | 868 of 5000 | 10 % | 48 % | 26 % | 41 % |"
+    assert lines[0].count("|") == 10 and "| nut, `shell` | nut, `paper` |" in lines[0]
+    assert lines[2] == "| seed70 | yes | 868 of 5000 | 0 % | 5 % | 10 % | 48 % | 26 % | 41 % |"
     assert lines[3].startswith("| disk | no (area centroid) | 0 of 5000 |")
 
 

@@ -121,26 +121,26 @@ def _span_share(value: float) -> str:
 
 def mass_model_anatomy(anatomy: dict[str, Any]) -> str:
     """``docs/data/mass-models/anatomy.py``'s JSON: per seed whether a bulb stands out and
-    the vein's size (``shared.sim.anatomy``), where the ``natural`` nut lies along the span
-    and the centre of mass of each mass model along it (0 % the root, 100 % the tip)."""
+    the vein's size (``shared.sim.anatomy``), and where each mass model puts the nut and
+    the centre of mass along the span (0 % the root, 100 % the tip)."""
     models = ("shell", "paper", "natural")
     rows: list[tuple[object, ...]] = []
     for s in anatomy["seeds"]:
-        found = s["models"]["natural"]
+        placed = s["models"]
         rows.append(
             (
                 s["key"],
                 "yes" if s["nut_found"] else "no (area centroid)",
                 f"{s['vein_vertices']} of {s['vertices']}",
-                _span_share(found["nut_along_span"]),
-                *(_span_share(s["models"][m]["com_along_span"]) for m in models),
+                *(_span_share(placed[m]["nut_along_span"]) for m in models),
+                *(_span_share(placed[m]["com_along_span"]) for m in models),
             )
         )
     header = (
         "seed",
         "bulb found",
         "vein vertices",
-        "`natural` nut along the span",
+        *(f"nut, `{m}`" for m in models),
         *(f"centre of mass, `{m}`" for m in models),
     )
     return table(header, rows)

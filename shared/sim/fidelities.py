@@ -38,9 +38,8 @@ FIDELITIES: dict[str, Fidelity] = {
         "dt 66.7 µs by default): about 5× the cost of a sample",
     ),
 }
-"""The named fidelities. ``validate`` is 1.5× rather than 2×: at 1.5× the chord gets the
-cells that turned seed70's dive into autorotation (docs/studies/mass-models.md), at a fifth of
-2×'s cost (factor⁴: 5× a sample against 16×)."""
+"""The named fidelities. ``validate`` is 1.5× rather than 2×: at 1.5× the chord gets half as
+many cells again, at a fifth of 2×'s cost (factor⁴: 5× a sample against 16×)."""
 
 VALIDATION = "validate"
 """The fidelity a study's chosen designs are flown again at."""

@@ -85,9 +85,9 @@ def _drag_coefficient(loads: np.ndarray, speed: float = 0.02, area: float = 64.0
 
 
 def test_the_two_wall_rules_hold_the_plate_measurably_apart() -> None:
-    """The wall rules differ on the held plate (docs/studies/mass-models.md cites it:
-    Cd 2.42 under bounce-back, 2.19 under ``regularised``): the gap is held to 0.1-0.4, so
-    the test fails if the two rules gave the same wall or swapped their order."""
+    """The wall rules differ on the held plate, bounce-back's drag the higher: the gap is
+    held to 0.1-0.4, so the test fails if the two rules gave the same wall or swapped
+    their order."""
     cd = {
         wall: _drag_coefficient(_held_plate_loads("native", 24, 0.02, 500, wall))
         for wall in WALL_RULES
