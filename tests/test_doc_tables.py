@@ -195,19 +195,11 @@ def test_the_anatomy_table_gives_each_models_centre_of_mass_along_the_span(
 
 def test_the_taylor_green_table_pairs_the_constants_of_each_lattice(tmp_path: Path) -> None:
     def run(grid: int, u0: float, c: float, ratio: float) -> dict[str, object]:
-        return {
-            "grid": grid,
-            "steps": 10,
-            "u0": u0,
-            "smagorinsky": c,
-            "ratio": ratio,
-            "energy_fall": 0.0712 if c == 0 else 0.3,
-        }
+        return {"grid": grid, "steps": 10, "u0": u0, "smagorinsky": c, "ratio": ratio}
 
     runs = [run(16, 0.02, 0.14, 4.49), run(16, 0.02, 0.0, 1.0312), run(32, 0.005, 0.0, 0.991)]
-    report = {"default_smagorinsky": 0.0, "runs": runs}
-    (tmp_path / "tg.json").write_text(json.dumps(report))
+    (tmp_path / "tg.json").write_text(json.dumps({"runs": runs}))
     lines = render("taylor-green-decay", Path("tg.json"), tmp_path).splitlines()
-    assert "rate / molecular, C = 0.14 | rate / molecular, C = 0 |" in lines[0]
-    assert lines[2] == "| 16³ | 10 | 0.020 | 4.490 | 1.031 | 7.1 % |"
-    assert lines[3] == "| 32³ | 10 | 0.005 | – | 0.991 | 7.1 % |"
+    assert lines[0].endswith("| rate / molecular, C = 0.14 | rate / molecular, C = 0 |")
+    assert lines[2] == "| 16³ | 10 | 0.020 | 4.490 | 1.031 |"
+    assert lines[3] == "| 32³ | 10 | 0.005 | – | 0.991 |"

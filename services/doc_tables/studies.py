@@ -149,29 +149,24 @@ def mass_model_anatomy(anatomy: dict[str, Any]) -> str:
 def taylor_green_decay(report: dict[str, Any]) -> str:
     """``docs/data/mass-models/viscosity.py``'s JSON: per lattice and amplitude the energy
     decay rate of the Taylor–Green vortex over the molecular 2ν|k|², for each Smagorinsky
-    constant flown, and the share of its energy lost at the default constant."""
+    constant flown."""
     constants = sorted({r["smagorinsky"] for r in report["runs"]}, reverse=True)
-    cases: dict[tuple[int, int, float], dict[float, dict[str, Any]]] = {}
+    cases: dict[tuple[int, int, float], dict[float, float]] = {}
     for r in report["runs"]:
-        cases.setdefault((r["grid"], r["steps"], r["u0"]), {})[r["smagorinsky"]] = r
-    default = report["default_smagorinsky"]
-    rows: list[tuple[object, ...]] = []
-    for (grid, steps, u0), by_c in cases.items():
-        fall = by_c[default]["energy_fall"] if default in by_c else None
-        rows.append(
-            (
-                f"{grid}³",
-                steps,
-                number(u0, 3),
-                *(number(by_c[c]["ratio"], 3) if c in by_c else "–" for c in constants),
-                "–" if fall is None else f"{number(100 * fall, 1)} %",
-            )
+        cases.setdefault((r["grid"], r["steps"], r["u0"]), {})[r["smagorinsky"]] = r["ratio"]
+    rows: list[tuple[object, ...]] = [
+        (
+            f"{grid}³",
+            steps,
+            number(u0, 3),
+            *(number(by_c[c], 3) if c in by_c else "–" for c in constants),
         )
+        for (grid, steps, u0), by_c in cases.items()
+    ]
     header = (
         "lattice",
         "steps",
         "u₀ (lattice)",
         *(f"rate / molecular, C = {c:g}" for c in constants),
-        f"energy lost at C = {default:g}",
     )
     return table(header, rows)
