@@ -91,9 +91,9 @@ def test_a_wing_with_a_leading_edge_vein_autorotates_led_by_its_heavy_edge() -> 
     raises=AssertionError,
     reason="measured (docs/data/fidelity/summary.json): at the default configuration (shell "
     "masses, 41³, C = 0) seed70's tail spin changes sense and falls short of "
-    "shared.sim.motion's criterion; no configuration in the sweeps of "
-    "docs/studies/mass-models.md (not committed) made more than 2 of the 7 single wings "
-    "autorotate",
+    "shared.sim.motion's criterion; under the natural masses "
+    "(docs/data/mass-models/natural.json) it holds one sense but descends faster than "
+    "1.8 m/s",
 )
 def test_a_natural_single_wing_autorotates_at_the_default_configuration(
     natural_seed: Callable[[str], SeedShape],
