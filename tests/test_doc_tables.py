@@ -24,7 +24,12 @@ def test_every_generated_table_in_the_docs_is_what_its_json_gives() -> None:
 
 @pytest.mark.parametrize(
     ("page", "least"),
-    [("docs/results.md", 7), ("docs/fidelity.md", 1), ("docs/studies/peer.md", 1)],
+    [
+        ("docs/results.md", 7),
+        ("docs/fidelity.md", 1),
+        ("docs/studies/peer.md", 1),
+        ("docs/studies/mass-models.md", 3),
+    ],
 )
 def test_the_result_pages_carry_generated_tables(page: str, least: int) -> None:
     found = blocks(ROOT / page, ROOT)
