@@ -8,7 +8,7 @@ edge; and the 0.3 share on the lattice twice as fine. One JSON object on stdout:
         > docs/data/autorotation/vein.json
 
 Every figure is `shared.sim.motion`'s, over the flight's last 0.3 s; the tilt is the angle of
-the wing's normal from the vertical, averaged over the same tail. Timings depend on the
+the wing's normal (the template's z) from the world's +z, averaged over the same tail. Timings depend on the
 machine and its load (recorded).
 """
 
@@ -34,11 +34,11 @@ SHARES = (0.0, 0.15, 0.2, 0.25, 0.3, 0.35, 0.4, 0.5)
 
 
 def _tilt_deg(traj: Trajectory, normal: np.ndarray) -> float:
-    """Mean angle (°) of the wing's body-frame ``normal`` from the world's vertical over the
-    tail, the sign of the normal ignored (a wing upside down is as flat)."""
+    """Mean angle (°) of the wing's body-frame ``normal`` from the world's +z over the tail:
+    above 90° the wing flies upside down."""
     tail = traj.tail()
     world = np.einsum("nij,j->ni", traj.rotation[tail], normal)
-    return float(np.degrees(np.arccos(np.clip(np.abs(world[:, 2]), 0.0, 1.0))).mean())
+    return float(np.degrees(np.arccos(np.clip(world[:, 2], -1.0, 1.0))).mean())
 
 
 def _row(
