@@ -170,3 +170,30 @@ def test_an_overview_naming_a_missing_study_is_refused_with_its_path(tmp_path: P
     (tmp_path / "gone.json").write_text("{")
     with pytest.raises(InvalidInput, match=r"cannot read .*index\.json: .*gone\.json"):
         render("paper-overview", Path("index.json"), tmp_path)
+
+
+def test_the_vein_sweep_signs_the_spin_marks_autorotation_and_dashes_a_diverged_flight(
+    tmp_path: Path,
+) -> None:
+    flown = {"edge": "+x", "vein_fraction": 0.3, "grid": 41, "steps": 10_000}
+    sweep = {
+        "flights": [
+            {
+                **flown,
+                "mean_omega_z_rad_s": -13.46,
+                "spin_rate": 13.5,
+                "spin_sign_held": True,
+                "descent_speed": 1.71,
+                "tilt_deg": 61.6,
+                "autorotates": True,
+            },
+            {**flown, "edge": "-x", "diverged": "lattice Mach 0.41 at step 5600"},
+        ]
+    }
+    (tmp_path / "vein.json").write_text(json.dumps(sweep))
+    rows = render("vein-sweep", Path("vein.json"), tmp_path).splitlines()[2:]
+    assert rows[0] == "| +x | 0.30 | 41³, 10,000 steps | −13.5 | 13.5 | yes | 1.71 | 62 | **yes** |"
+    assert rows[1].startswith(
+        "| -x | 0.30 | 41³, 10,000 steps | lattice Mach 0.41 at step 5600 | – |"
+    )
+    assert rows[1].endswith("| no |")

@@ -36,7 +36,12 @@ from services.doc_tables.paper import (
     paper_validation,
     read_overview,
 )
-from services.doc_tables.studies import divergence_sweep, fidelity_study, optimiser_comparison
+from services.doc_tables.studies import (
+    divergence_sweep,
+    fidelity_study,
+    optimiser_comparison,
+    vein_sweep,
+)
 from shared.errors import InvalidInput
 
 BLOCK = re.compile(
@@ -89,6 +94,7 @@ TABLE_KINDS: dict[str, TableKind] = {
         TableKind("optimizers", "samara study optimizers' report", optimiser_comparison),
         TableKind("fidelity", "samara study fidelity's summary.json", fidelity_study),
         TableKind("divergence-sweep", "docs/data/divergence/collect.py's JSON", divergence_sweep),
+        TableKind("vein-sweep", "docs/data/autorotation/vein.py's JSON", vein_sweep),
         TableKind(
             "peer",
             "tools/peer/run.py's folder of flight records",

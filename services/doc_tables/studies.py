@@ -112,3 +112,52 @@ def divergence_sweep(sweep: dict[str, Any]) -> str:
         "mean abs ω_z over the tail (rad/s)",
     )
     return table(header, rows)
+
+
+def vein_sweep(sweep: dict[str, Any]) -> str:
+    """``docs/data/autorotation/vein.py``'s JSON: for each flight of the built-in wing its
+    vein's edge and share, its lattice, the tail's mean ω_z (signed) and |ω_z|, whether the
+    sense held, the descent, the tilt of the wing's normal, and the autorotation criterion."""
+    rows: list[tuple[object, ...]] = []
+    for f in sweep["flights"]:
+        lattice = f"{f['grid']}³, {f['steps']:,} steps"
+        if "diverged" in f:
+            rows.append(
+                (
+                    f["edge"],
+                    number(f["vein_fraction"], 2),
+                    lattice,
+                    f["diverged"],
+                    "–",
+                    "–",
+                    "–",
+                    "–",
+                    "no",
+                )
+            )
+            continue
+        rows.append(
+            (
+                f["edge"],
+                number(f["vein_fraction"], 2),
+                lattice,
+                number(f["mean_omega_z_rad_s"], 1),
+                number(f["spin_rate"], 1),
+                "yes" if f["spin_sign_held"] else "no",
+                number(f["descent_speed"], 2),
+                number(f["tilt_deg"], 0),
+                "**yes**" if f["autorotates"] else "no",
+            )
+        )
+    header = (
+        "vein edge",
+        "vein share",
+        "lattice",
+        "mean ω_z (rad/s)",
+        "mean \\|ω_z\\| (rad/s)",
+        "sense held",
+        "descent (m/s)",
+        "tilt (°)",
+        "autorotates",
+    )
+    return table(header, rows)
