@@ -5,7 +5,10 @@ released from rest for 1 s at the default lattice; the same wing with the vein o
 edge; and the 0.3 share on the lattice twice as fine. One JSON object on stdout:
 
     PYTHONPATH=. nice -n 10 .venv/bin/python docs/data/autorotation/vein.py \
-        > docs/data/autorotation/vein.json
+        [--store FLIGHTS.jsonl] > docs/data/autorotation/vein.json
+
+With ``--store`` each flight's row is appended to that file as it lands and a flight whose
+row is there already is not flown again, so a run that stops resumes where it was.
 
 Every figure is `shared.sim.motion`'s, over the flight's last 0.3 s; the tilt is the angle of
 the wing's normal (the template's z) from the world's +z, averaged over the same tail. Timings depend on the
@@ -14,12 +17,14 @@ machine and its load (recorded).
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
 import json
 import os
 import subprocess
 import sys
 import time
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -77,28 +82,44 @@ def _row(
 
 
 def _fly(
-    spec: SimulationSpec, flights: list[tuple[str, float, float]], wing: Any, normal: np.ndarray
+    spec: SimulationSpec,
+    flights: list[tuple[str, float, float]],
+    wing: Any,
+    normal: np.ndarray,
+    store: Path | None,
 ) -> list[dict[str, Any]]:
+    kept = {}
+    if store is not None and store.exists():
+        kept = {r["flight"]: r for r in map(json.loads, store.read_text().splitlines())}
     rows = []
     # one flight a run: the vein's share is a spec setting, shared by a batch's flights
     for label, side, share in flights:
+        if label in kept:
+            rows.append(kept[label])
+            continue
         start = time.monotonic()
         item = FlightItem(wing, np.zeros(3), InitialCondition(), leading_edge(wing, side=side))
         flown = spec.model_copy(update={"vein_fraction": share})
         (traj,) = simulate_batch([item], flown)
         rows.append(_row(label, side, share, flown, traj, time.monotonic() - start, normal))
         print(json.dumps(rows[-1]), file=sys.stderr, flush=True)  # progress
+        if store is not None:
+            with store.open("a") as out:
+                out.write(json.dumps(rows[-1]) + "\n")
     return rows
 
 
 def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--store", type=Path, help="a JSONL file of the flights flown so far")
+    store = parser.parse_args().store
     wing = procedural_targets()["single_wing"]
     # the wing is laid in the template's plane: its normal in the body frame is z
     normal = np.array([0.0, 0.0, 1.0])
     base = SimulationSpec(steps=10_000, record_every=50)
     flights = [(f"+x {s}", 1.0, s) for s in SHARES] + [("-x 0.3", -1.0, 0.3)]
-    rows = _fly(base, flights, wing, normal)
-    rows += _fly(base.refined(2), [("+x 0.3, twice as fine", 1.0, 0.3)], wing, normal)
+    rows = _fly(base, flights, wing, normal, store)
+    rows += _fly(base.refined(2), [("+x 0.3, twice as fine", 1.0, 0.3)], wing, normal, store)
     commit = subprocess.run(
         ["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True
     ).stdout.strip()
