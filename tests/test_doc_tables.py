@@ -104,10 +104,10 @@ def test_a_json_that_changes_makes_its_table_stale(tmp_path: Path) -> None:
     assert behind.kind == "optimizers" and "−3.808" in behind.generated
 
 
-def test_the_peer_block_grows_with_the_records_of_a_new_solver_folder(tmp_path: Path) -> None:
+def test_the_peer_block_grows_with_a_solver_folders_new_record(tmp_path: Path) -> None:
     root = _copy(tmp_path)
     peer = root / "docs" / "data" / "peer"
-    (peer / "samara-positivity").mkdir()
+    (peer / "samara-positivity").mkdir(exist_ok=True)
     shutil.copy(peer / "samara" / "seed30.json", peer / "samara-positivity" / "seed30.json")
     (behind,) = stale(root)
     assert behind.kind == "peer" and behind.source == "docs/data/peer"
