@@ -109,10 +109,10 @@ def test_a_json_that_changes_makes_its_table_stale(tmp_path: Path) -> None:
     assert behind.kind == "optimizers" and "−3.808" in behind.generated
 
 
-def test_the_peer_block_grows_with_the_records_of_a_new_solver_folder(tmp_path: Path) -> None:
+def test_the_peer_block_grows_with_a_solver_folders_new_record(tmp_path: Path) -> None:
     root = _copy(tmp_path)
     peer = root / "docs" / "data" / "peer"
-    (peer / "samara-positivity").mkdir()
+    (peer / "samara-positivity").mkdir(exist_ok=True)
     shutil.copy(peer / "samara" / "seed30.json", peer / "samara-positivity" / "seed30.json")
     (behind,) = stale(root)
     assert behind.kind == "peer" and behind.source == "docs/data/peer"
@@ -175,6 +175,33 @@ def test_an_overview_naming_a_missing_study_is_refused_with_its_path(tmp_path: P
     (tmp_path / "gone.json").write_text("{")
     with pytest.raises(InvalidInput, match=r"cannot read .*index\.json: .*gone\.json"):
         render("paper-overview", Path("index.json"), tmp_path)
+
+
+def test_the_vein_sweep_signs_the_spin_marks_autorotation_and_dashes_a_diverged_flight(
+    tmp_path: Path,
+) -> None:
+    flown = {"edge": "+x", "vein_fraction": 0.3, "grid": 41, "steps": 10_000}
+    sweep = {
+        "flights": [
+            {
+                **flown,
+                "mean_omega_z_rad_s": -13.46,
+                "spin_rate": 13.5,
+                "spin_sign_held": True,
+                "descent_speed": 1.71,
+                "tilt_deg": 61.6,
+                "autorotates": True,
+            },
+            {**flown, "edge": "-x", "diverged": "lattice Mach 0.41 at step 5600"},
+        ]
+    }
+    (tmp_path / "vein.json").write_text(json.dumps(sweep))
+    rows = render("vein-sweep", Path("vein.json"), tmp_path).splitlines()[2:]
+    assert rows[0] == "| +x | 0.30 | 41³, 10,000 steps | −13.5 | 13.5 | yes | 1.71 | 62 | **yes** |"
+    assert rows[1].startswith(
+        "| -x | 0.30 | 41³, 10,000 steps | lattice Mach 0.41 at step 5600 | – |"
+    )
+    assert rows[1].endswith("| no |")
 
 
 def _anatomy_seed(key: str, found: bool, coms: tuple[float, float, float]) -> dict[str, object]:

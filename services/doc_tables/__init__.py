@@ -42,6 +42,7 @@ from services.doc_tables.studies import (
     mass_model_anatomy,
     optimiser_comparison,
     taylor_green_decay,
+    vein_sweep,
 )
 from shared.errors import InvalidInput
 
@@ -95,6 +96,7 @@ TABLE_KINDS: dict[str, TableKind] = {
         TableKind("optimizers", "samara study optimizers' report", optimiser_comparison),
         TableKind("fidelity", "samara study fidelity's summary.json", fidelity_study),
         TableKind("divergence-sweep", "docs/data/divergence/collect.py's JSON", divergence_sweep),
+        TableKind("vein-sweep", "docs/data/autorotation/vein.py's JSON", vein_sweep),
         TableKind(
             "mass-model-anatomy", "docs/data/mass-models/anatomy.py's JSON", mass_model_anatomy
         ),

@@ -1,6 +1,7 @@
 """The other studies' tables: ``samara study optimizers``' comparison, ``samara study
-fidelity``'s seeds, the divergence sweep's flights, the mass models' anatomy and the
-subgrid term's Taylor–Green decay, each from the JSON its study or script wrote."""
+fidelity``'s seeds, the divergence sweep's flights, the vein sweep's, the mass models'
+anatomy and the subgrid term's Taylor–Green decay, each from the JSON its study or script
+wrote."""
 
 from __future__ import annotations
 
@@ -111,6 +112,55 @@ def divergence_sweep(sweep: dict[str, Any]) -> str:
         "highest lattice Mach",
         "descent (m/s)",
         "mean abs ω_z over the tail (rad/s)",
+    )
+    return table(header, rows)
+
+
+def vein_sweep(sweep: dict[str, Any]) -> str:
+    """``docs/data/autorotation/vein.py``'s JSON: for each flight of the built-in wing its
+    vein's edge and share, its lattice, the tail's mean ω_z (signed) and |ω_z|, whether the
+    sense held, the descent, the tilt of the wing's normal, and the autorotation criterion."""
+    rows: list[tuple[object, ...]] = []
+    for f in sweep["flights"]:
+        lattice = f"{f['grid']}³, {f['steps']:,} steps"
+        if "diverged" in f:
+            rows.append(
+                (
+                    f["edge"],
+                    number(f["vein_fraction"], 2),
+                    lattice,
+                    f["diverged"],
+                    "–",
+                    "–",
+                    "–",
+                    "–",
+                    "no",
+                )
+            )
+            continue
+        rows.append(
+            (
+                f["edge"],
+                number(f["vein_fraction"], 2),
+                lattice,
+                number(f["mean_omega_z_rad_s"], 1),
+                number(f["spin_rate"], 1),
+                "yes" if f["spin_sign_held"] else "no",
+                number(f["descent_speed"], 2),
+                number(f["tilt_deg"], 0),
+                "**yes**" if f["autorotates"] else "no",
+            )
+        )
+    header = (
+        "vein edge",
+        "vein share",
+        "lattice",
+        "mean ω_z (rad/s)",
+        "mean \\|ω_z\\| (rad/s)",
+        "sense held",
+        "descent (m/s)",
+        "tilt (°)",
+        "autorotates",
     )
     return table(header, rows)
 
