@@ -17,14 +17,15 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 # The main job: design a seed that falls slowly (the steady descent over the last 30 % of a
-# 0.4 s flight) from two natural seeds that fall turning (the built-in library's two
-# dipterocarp-like shapes where ../shared/seeds is absent) on the default 41³ lattice,
-# embedded (SQLite + inline executor), then re-fly the start, each base and the optimised
-# design under RUN_REFLIGHTS fresh α and compare them launch by launch: the table and the
-# paired verdicts are printed and land, with the figures, in $(RUN_OUT). Started again it
-# finds its finished study there; `rm -rf $(RUN_OUT)` starts over.
+# 0.7 s flight, when the seeds have settled into their terminal fall) from three natural
+# seeds (the built-in library's two dipterocarp-like shapes where ../shared/seeds is absent)
+# on the default 41³ lattice, embedded (SQLite + inline executor), then re-fly the start,
+# each base and the optimised design under RUN_REFLIGHTS fresh α and compare them launch by
+# launch: the table and the paired verdicts are printed and land, with the figures, in
+# $(RUN_OUT). 24-28 flights: minutes on 2 cores (docs/results.md, "`make run`"). Started
+# again it finds its finished study there; `rm -rf $(RUN_OUT)` starts over.
 RUN_OUT ?= out/run
-RUN_REFLIGHTS ?= 6
+RUN_REFLIGHTS ?= 4
 RUN_TASK ?= $(if $(wildcard ../shared/seeds/natural5000/momenta.npz),examples/run.yaml,examples/run-builtin.yaml)
 run: install
 	$(BIN)/samara study paper descent --task $(RUN_TASK) --reflights $(RUN_REFLIGHTS) --out $(RUN_OUT)
@@ -39,7 +40,9 @@ test: install
 test-fast: install
 	$(BIN)/python -m pytest -m "not slow and not reliability and not long"
 
-# Minutes-long physics checks (the 1 s autorotation flight on 41³); not in `make test`.
+# Minutes-long physics checks (the 1 s autorotation flight on 41³) and the whole `make run`
+# with each of its task files (its claim: at least 15 % slower than the best base, the paired
+# interval below zero); not in `make test`.
 test-long: install
 	$(BIN)/python -m pytest -m long
 

@@ -1,8 +1,16 @@
 # `make run` where ../shared/seeds is absent: examples/run.yaml's task (see that file: the
-# steady descent over the last 30 % of a 0.4 s flight, the same budget and evaluation) on the
-# built-in library's two dipterocarp-like shapes, five_wings and three_wings (pitched blades
-# around a hub), the built-in analogues of the natural seeds that fall turning; started at
-# five_wings alone.
+# steady descent over the last 30 % of a 0.7 s flight, the same step sizes and evaluation) on
+# the built-in library's two dipterocarp-like shapes, five_wings and three_wings (pitched
+# blades around a hub), the built-in analogues of the natural seeds that fall turning: both
+# spin at 6-9 rad/s by the tail. Alone they fall at 2.1-2.2 m/s; the space holds slower
+# fallers, blends whose weights sum towards the cap of 2 (a larger rotor on the same 0.5 g).
+# They fall faster than the natural seeds and settle later (v_t/g = 0.22-0.23 s), yet over
+# the tail, from 0.49 s, they fall at 98-99 % of their descent over the last 30 % of a 1 s
+# flight (docs/results.md, "`make run`").
+# Two weights: 4 iterations of the centre and two probes (three flights an iteration, the
+# fewest that fit a gradient of 2 weights), then 4 fresh launches of the start, both bases
+# and the optimised design: 24 flights of 7000 steps. Started at five_wings alone, the
+# better base.
 name: run-builtin
 kind: descent
 library: builtin
@@ -11,10 +19,11 @@ mode: arbitrary
 initial_weights: {five_wings: 1, three_wings: 0}
 loss_form: steady
 simulation:
-  steps: 4000
+  steps: 7000
 optimizer:
   kind: zerograds
-  iterations: 5
-  probes: 3
+  iterations: 4
+  probes: 2
   sigma: 0.15
   sigma_decay: 0.99
+  weight_lr: 0.1

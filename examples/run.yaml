@@ -1,23 +1,30 @@
 # `make run`: design a seed that falls slowly (paper Sec. 9.1's task in its steady form: the
 # height lost per second over the last 30 % of the flight, lower is better) from three
 # natural seeds of ../shared/seeds/natural5000: seed00 (Bluebird Vine, Petrea volubilis, a
-# five-lobed calyx that falls turning), seed40 (Congea tomentosa) and seed60, the three
-# seeds the paper study's Sec. 9.1 design is made of (docs/results.md: 0.96 seed00 + 0.59
-# seed40 + 0.35 seed60 fell 33 % less than the best base). Under samara's masses that blend
-# ends this flight falling at 1.06 m/s against seed00's 1.52 (docs/results/make-run/): the
-# space holds a seed that falls slower because its wing is larger on the same 0.5 g.
-# Why this flight: a seed released from rest first falls freely, then settles into its
-# terminal descent within a few v_t/g (0.1–0.16 s at 1.0–1.5 m/s). The tail of a 0.4 s
-# flight starts at 0.28 s, past that: the loss reads the settled fall, not the free fall of
-# the first tenths of a second, and the slower a seed falls the sooner it settles.
-# Arbitrary weights (each in [0, 1], their sum at most 2, as in the paper) started at
-# seed00 alone, ZeroGrads-expectation with the paper's σ schedule, each release with its
-# Euler angles uniform in ±0.005 rad (the task's p(α)). The default flight configuration
-# (41³ cells of 5 mm, dt = 0.1 ms) for 4000 steps, 5 iterations of the centre and three
-# probes, and `samara study paper descent --reflights 6`: every design re-flown under the
-# same 6 fresh α, then compared launch by launch.
-# Two natural seeds alone (seed00 and seed10, Hopea hainanensis) do not make this task: every
-# blend of seed10 into seed00 falls faster than seed00, which sits in the corner of that space.
+# five-lobed calyx that falls steadily), seed40 (Congea tomentosa) and seed60 (which
+# autorotates, 12 rad/s), the three seeds the paper study's Sec. 9.1 design is made of
+# (docs/results.md): the space holds seeds that fall slower than any of the three, blends
+# whose weights sum towards the cap of 2 (a larger wing on the same 0.5 g). The loss reads
+# the steady descent: the tail's mean rate of fall, not the height at one instant.
+#
+# Why this flight: a seed released from rest falls freely, then settles into its terminal
+# descent over a few settling times v_t/g (0.17-0.18 s for these three), and the faster it
+# falls the later it settles. 7000 steps are 0.7 s (the paper's public code flies 0.8 s):
+# the tail the loss reads starts at 0.49 s, and over it the three bases fall at 97.6-99.3 %
+# of their descent over the last 30 % of a 1 s flight, seed60 spinning at 12 rad/s
+# (docs/results.md, "`make run`"). The tail of a 0.4 s flight starts at 0.28 s, under two
+# settling times: it would score how fast a seed gathers speed as much as its fall.
+#
+# Why this budget: 3 iterations of the centre and three probes (four flights an iteration,
+# the fewest that fit a gradient of 3 weights), then 4 fresh launches of the start, each
+# base and the optimised design: 28 flights of 7000 steps, minutes on 2 cores. Started at
+# seed00 alone, the best of the three bases, so the gain is over the best base, not over a
+# poor start. The paper's ZeroGrads moves each weight by at most 0.03 an iteration (3 Adam
+# steps of 0.01), a reach of 3 over its 100 iterations; in 3 iterations that step would
+# keep the centre within 0.09 of seed00, and steps of 0.1 (at most 0.3 an iteration, twice
+# the probes' σ) give them the paper's reach.
+# Each release has its Euler angles uniform in ±0.005 rad (the task's p(α)); the default
+# flight configuration (41³ cells of 5 mm, dt = 0.1 ms, shell masses of 0.5 g).
 name: run
 kind: descent
 library: natural5000
@@ -26,10 +33,11 @@ mode: arbitrary
 initial_weights: {seed00: 1, seed40: 0, seed60: 0}
 loss_form: steady
 simulation:
-  steps: 4000
+  steps: 7000
 optimizer:
   kind: zerograds
-  iterations: 5
+  iterations: 3
   probes: 3
   sigma: 0.15
   sigma_decay: 0.99
+  weight_lr: 0.1

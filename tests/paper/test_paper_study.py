@@ -89,19 +89,6 @@ def test_every_experiment_has_its_task_file(name: str) -> None:
     assert space.contains(space.start(spec.initial_weights))
 
 
-@pytest.mark.parametrize("name", ["run.yaml", "run-builtin.yaml"])
-def test_make_run_task_files_are_steady_descent_studies(name: str) -> None:
-    spec = study_task(
-        get_experiment("descent"), REPO / "examples" / name, column=get_column("samara")
-    )
-    assert spec.simulation is not None and spec.simulation.grid == 41  # the default lattice
-    assert spec.simulation.dx == 0.005 and spec.simulation.dt == 1e-4
-    # 0.4 s: the tail (its last 30 %) starts past the seeds' settling time, about v_t/g
-    assert spec.simulation.steps * spec.simulation.dt == pytest.approx(0.4)
-    assert spec.loss_form == "steady" and spec.mode is WeightMode.arbitrary
-    assert spec.initial_weights is not None and spec.initial_weights[spec.bases[0]] == 1
-
-
 def test_paper_caps_of_the_weight_sum() -> None:
     caps = {n: study_task(get_experiment(n)).weight_sum_max for n in EXPERIMENTS}
     assert caps == {"descent": 2, "spin": 2, "distance": 3, "boomerang": 4, "fabrication": 3}
@@ -387,43 +374,6 @@ def test_tiny_study_end_to_end(tmp_path: Path) -> None:
     with sqlite3.connect(out / "study.db") as con:
         (kept,) = con.execute("SELECT evaluation FROM tasks").fetchone()
     assert json.loads(kept)["comparison"]["verdict"] == comparison["verdict"]
-
-
-SHORT_RUN = {"grid": 17, "dx": 0.015, "cells_per_unit": 1.0, "steps": 60, "record_every": 10}
-"""`make run`'s task on a coarse lattice for a few steps: the whole command, in seconds."""
-
-
-@pytest.mark.slow
-@pytest.mark.parametrize("name", ["run.yaml", "run-builtin.yaml"])
-def test_the_short_form_of_make_run_designs_evaluates_and_prints_the_verdicts(
-    tmp_path: Path, name: str
-) -> None:
-    import yaml
-
-    from shared.tasks.files import load_task_file
-
-    spec = load_task_file(REPO / "examples" / name)
-    if spec.library == "builtin" and not (BUILTIN_DIR / "momenta.npz").exists():
-        pytest.skip("the built-in library is not built yet")
-    if spec.library != "builtin" and not (REPO.parent / "shared" / "seeds" / spec.library).is_dir():
-        pytest.skip(f"../shared/seeds/{spec.library} is absent")
-    data = spec.model_dump(mode="json")
-    data["simulation"].update(SHORT_RUN)
-    data["optimizer"].update(iterations=1, probes=1)
-    data["optimizer"]["options"]["surrogate_steps"] = 10
-    task = tmp_path / name
-    task.write_text(yaml.safe_dump(data))
-    out = tmp_path / "run"
-    args = ("--task", str(task), "--reflights", "2", "--out", str(out))
-    result = _cli("descent", *args)
-    assert result.exit_code == 0, result.output  # type: ignore[attr-defined]
-    printed = result.stdout  # type: ignore[attr-defined]
-    report = json.loads((out / "study.json").read_text())
-    assert report["comparison"]["verdict"].upper() in printed
-    assert f"optimised vs the best base ({report['best_base']})" in printed
-    assert report["comparison"]["verdict"] in ("better", "worse", "not distinguishable")
-    for figure in ("loss_curve", "radar", "shapes", "trajectories"):
-        assert (out / f"{figure}.png").is_file(), figure
 
 
 def _rows(db: Path) -> dict[str, tuple[str, float | None]]:
