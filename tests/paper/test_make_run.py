@@ -6,6 +6,7 @@ least 15 % slower than the best base, the paired interval wholly below zero."""
 from __future__ import annotations
 
 import json
+import re
 import shutil
 import subprocess
 from pathlib import Path
@@ -61,6 +62,34 @@ def test_make_run_task_files_read_a_settled_descent(name: str) -> None:
     assert spec.initial_weights is not None and spec.initial_weights[spec.bases[0]] == 1
     # the fewest probes that fit a gradient of the weights
     assert spec.optimizer.probes == len(spec.bases)
+
+
+FLIGHT_STEPS_MAX = 28 * 7000
+"""The most lattice steps on 41³ that `make run` may fly in all, task flights and
+re-flights: what the measured run of the natural task flies (docs/results.md, "`make run`",
+its CPU time), the larger of the two, and what fits 10 minutes on 2 cores."""
+
+
+def _makefile_default(name: str) -> str:
+    """A variable's default (``NAME ?= value``) in the Makefile."""
+    (value,) = re.findall(rf"^{name} \?= (.+)$", (REPO / "Makefile").read_text(), re.M)
+    return value.strip()
+
+
+@pytest.mark.parametrize("name", TASKS.values())
+def test_make_run_flies_no_more_than_its_measured_budget(name: str) -> None:
+    spec = study_task(
+        get_experiment("descent"), REPO / "examples" / name, column=get_column("samara")
+    )
+    assert spec.simulation is not None and spec.initial_weights is not None
+    reflights = int(_makefile_default("RUN_REFLIGHTS"))
+    task_flights = spec.optimizer.iterations * (1 + spec.optimizer.probes)  # centre, probes
+    # the evaluation re-flies each base and the optimised design; a start that is one base
+    # alone is that base's flights
+    starts_alone = sorted(spec.initial_weights.values()) == [0] * (len(spec.bases) - 1) + [1]
+    designs = len(spec.bases) + 1 + (0 if starts_alone else 1)
+    flights = task_flights + reflights * designs
+    assert flights * spec.simulation.steps <= FLIGHT_STEPS_MAX
 
 
 @pytest.mark.skipif(shutil.which("make") is None, reason="no make on this machine")
