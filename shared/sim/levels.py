@@ -63,6 +63,13 @@ class LevelPlan:
         t = self.taus
         return tuple((t[i + 1] - 1.0) / (2.0 * (t[i] - 1.0)) for i in range(len(t) - 1))
 
+    @property
+    def strains(self) -> tuple[float, ...]:
+        """P over ρS of each finer level at a uniform strain rate S (lattice units of the
+        level): 2 c_s² (1 − τ), exact for a uniform shear at any τ. The ghosts' stress takes
+        the finer level's own velocities through it (``levels.c``: the strain correction)."""
+        return tuple(2.0 / 3.0 * (1.0 - t) for t in self.taus[1:])
+
     def level_params(self, params: np.ndarray, out: list[np.ndarray]) -> None:
         """Write each level's (B, 12) parameter block into ``out`` from the coarsest one's
         ``params``: the frame acceleration and ω·δt halve from level to level, the far

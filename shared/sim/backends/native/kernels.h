@@ -30,12 +30,12 @@ int samara_level_ghosts_f16(int nb, int nc, const float *a32, const _Float16 *a1
                             const float *b32, const _Float16 *b16, float theta, float theta_p,
                             int nf, int lo,
                             float *f32, _Float16 *f16, float ratio, const float *shift,
-                            float p_scale, int every, int threads);
+                            float p_scale, float strain, int every, int threads);
 int samara_level_ghosts_f32(int nb, int nc, const float *a32, const float *a16,
                             const float *b32, const float *b16, float theta, float theta_p,
                             int nf, int lo,
                             float *f32, float *f16, float ratio, const float *shift,
-                            float p_scale, int every, int threads);
+                            float p_scale, float strain, int every, int threads);
 int samara_level_restrict_f16(int nb, int nc, float *c32, _Float16 *c16, int nf, int lo,
                               const float *f32, const _Float16 *f16, const float *g32,
                               const _Float16 *g16, float p_mix, float ratio,

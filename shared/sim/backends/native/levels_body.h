@@ -24,14 +24,80 @@ static inline void LNAME(put)(float *d32, PTYPE *d16, size_t total, size_t c, co
     for (int k = 0; k < 6; k++) d16[k * total + c] = (PTYPE)(m[4 + k] * ratio * p_scale);
 }
 
+/* The face ghosts' stress made consistent with the finer level's own velocities (called by
+ * samara_level_ghosts once the ghosts hold the parent's ρ, v*, P). At τ near ½ the stored
+ * stress P ≈ ρ c_s² S is almost all the part that cancels the streaming's own diffusion,
+ * c_s²/2 against a viscosity c_s² (τ − ½): a node's P must agree with the strain its links
+ * see to within (τ − ½) of itself, or the interface adds a viscosity of its own. The
+ * parent's P agrees with the strain of the parent's field, interpolated; the finer level's
+ * nodes next to the ghosts move apart from that interpolant (by the interpolation's error
+ * and by what the finer level resolves better), and the links between them and the ghosts
+ * carry the difference. Each face ghost's P therefore gains the finer level's P of the
+ * strain of d = v* − I[v*] (the finer level's velocity less the parent's interpolant at the
+ * same place and time), by centred differences over the ghost's neighbours along the face's
+ * normal: d is 0 on the ghost layer (it holds the interpolant) and beyond it, so the
+ * normal derivative is ± d(inner neighbour) / 2 and the tangential ones vanish; edge and
+ * corner ghosts, whose neighbours along every axis are ghosts or beyond, keep the parent's
+ * P. (a32, b32) the parent at t and t + 1, mixed as wa, wb (the ghosts' time). */
+static void LNAME(strain_correction)(int nb, int nc, const float *a32, const float *b32,
+                                     float wa, float wb, int nf, int lo, float *f32, PTYPE *f16,
+                                     const float *shift, float p_scale, float strain,
+                                     int threads) {
+    const size_t tc = (size_t)nb * nc * nc * nc, tf = (size_t)nb * nf * nf * nf;
+    const int inner = nf - 2, rows = nb * 6 * inner;
+#pragma omp parallel for schedule(static) num_threads(threads > 0 ? threads : omp_get_max_threads())
+    for (int row = 0; row < rows; row++) {
+        const int b = row / (6 * inner), face = (row / inner) % 6, u = 1 + row % inner;
+        const int axis = face / 2, high = face % 2;
+        const float sign = high ? -0.5f : 0.5f; /* ∂_n d = (d(j + 1) − d(j − 1)) / 2 */
+        for (int v = 1; v <= inner; v++) {
+            int j[3], n1[3];
+            j[axis] = high ? nf - 1 : 0;
+            j[(axis + 1) % 3] = u;
+            j[(axis + 2) % 3] = v;
+            for (int a = 0; a < 3; a++) n1[a] = j[a];
+            n1[axis] = high ? nf - 2 : 1;
+            const size_t g = (((size_t)b * nf + j[0]) * nf + j[1]) * nf + j[2];
+            const size_t c1 = (((size_t)b * nf + n1[0]) * nf + n1[1]) * nf + n1[2];
+            /* the parent's interpolant of ρ and ρv* at the inner neighbour */
+            float wx[3], wy[3], wz[3], m[10] = {0.0f};
+            const int px = parent_of(n1[0], lo, wx), py = parent_of(n1[1], lo, wy);
+            const int pz = parent_of(n1[2], lo, wz);
+            for (int i = 0; i < 3; i++)
+                for (int k = 0; k < 3; k++)
+                    for (int l = 0; l < 3; l++) {
+                        const float w = wx[i] * wy[k] * wz[l];
+                        const size_t c =
+                            (((size_t)b * nc + px - 1 + i) * nc + py - 1 + k) * nc + pz - 1 + l;
+                        if (wa != 0.0f) LNAME(gather)(a32, NULL, tc, c, w * wa, 0.0f, 0.0f, m);
+                        if (wb != 0.0f) LNAME(gather)(b32, NULL, tc, c, w * wb, 0.0f, 0.0f, m);
+                    }
+            float grad[3]; /* ∂_n d_c */
+            for (int k = 0; k < 3; k++)
+                grad[k] = sign * (f32[(k + 1) * tf + c1] - (m[k + 1] / m[0] + shift[3 * b + k]));
+            /* ρ S of the normal derivative alone: S_nn = ∂_n d_n, S_nc = ∂_n d_c / 2 */
+            const float rs = strain * f32[g];
+            float dp[6] = {0.0f};
+            dp[axis] = rs * grad[axis];
+            for (int k = 0; k < 3; k++)
+                if (k != axis) dp[2 + axis + k] += 0.5f * rs * grad[k]; /* xy 3, xz 4, yz 5 */
+            for (int k = 0; k < 6; k++)
+                f16[k * tf + g] = (PTYPE)((float)f16[k * tf + g] + dp[k] * p_scale);
+        }
+    }
+}
+
 /* The ghost layer of a finer level (edge nf, block from parent node lo) from its parent
  * (edge nc) at parent time t + theta: (a32, a16) the parent at t, (b32, b16) at t + 1.
  * every != 0: every node of the finer level, not only its ghosts (a level started from its
- * parent). shift (B, 3): added to v*; ratio: the finer level's P over its parent's. */
+ * parent). shift (B, 3): added to v*; ratio: the finer level's P over its parent's; strain:
+ * the finer level's P over ρ S at a uniform strain rate S, 2 c_s² (1 − τ_f), for the face
+ * ghosts' correction (LNAME(strain_correction); 0: none). */
 int LNAME(samara_level_ghosts)(int nb, int nc, const float *a32, const PTYPE *a16,
                                const float *b32, const PTYPE *b16, float theta, float theta_p,
                                int nf, int lo, float *f32, PTYPE *f16, float ratio,
-                               const float *shift, float p_scale, int every, int threads) {
+                               const float *shift, float p_scale, float strain, int every,
+                               int threads) {
     const size_t tc = (size_t)nb * nc * nc * nc, tf = (size_t)nb * nf * nf * nf;
     const float p_inv = 1.0f / p_scale, wa = 1.0f - theta, wb = theta;
     const float pa = 1.0f - theta_p, pb = theta_p;
@@ -88,6 +154,9 @@ int LNAME(samara_level_ghosts)(int nb, int nc, const float *a32, const PTYPE *a1
             LNAME(put)(f32, f16, tf, row_f + jz, m, shift + 3 * b, ratio, p_scale);
         }
     }
+    if (strain != 0.0f && !every)
+        LNAME(strain_correction)(nb, nc, a32, b32, wa, wb, nf, lo, f32, f16, shift, p_scale,
+                                 strain, threads);
     return 0;
 }
 

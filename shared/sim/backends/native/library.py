@@ -43,7 +43,7 @@ def _declare(lib: ctypes.CDLL) -> None:
         fn.restype = _i32
         fn = getattr(lib, f"samara_level_ghosts_{sfx}")
         fn.argtypes = [_i32, _i32, _ptr, _ptr, _ptr, _ptr, _f32, _f32, _i32, _i32, _ptr, _ptr]
-        fn.argtypes += [_f32, _ptr, _f32, _i32, _i32]
+        fn.argtypes += [_f32, _ptr, _f32, _f32, _i32, _i32]
         fn.restype = _i32
         fn = getattr(lib, f"samara_level_restrict_{sfx}")
         fn.argtypes = [_i32, _i32, _ptr, _ptr, _i32, _i32, _ptr, _ptr, _ptr, _ptr, _f32, _f32]
@@ -257,10 +257,13 @@ class CouplingArgs:
         shift: np.ndarray,
         every: bool = False,
         theta_p: float | None = None,
+        strain: float = 0.0,
     ) -> None:
         """Fill the finer level's ghost layer (``every``: all its nodes) in ``fine`` from
         the parent at its time t + ``theta``, between ``before`` (t) and ``after`` (t + 1);
-        its stress at t + ``theta_p`` (None: ``theta``)."""
+        its stress at t + ``theta_p`` (None: ``theta``). ``strain``: the finer level's P
+        over ρS at a uniform strain rate, for the face ghosts' stress to follow the finer
+        level's own velocities (``levels.c``; 0: the parent's stress alone)."""
         c, f = self.coarse, self.fine
         status = self._ghosts(
             c.batch,
@@ -275,6 +278,7 @@ class CouplingArgs:
             float(ratio),
             _p(shift, np.float32, 3 * c.batch),
             c.p_scale,
+            float(strain),
             int(every),
             c.threads,
         )

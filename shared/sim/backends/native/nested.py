@@ -87,6 +87,7 @@ class NestedNativeFluid(Fluid):
         reflux: bool = True,
         restriction: int = 4,
         stress_mean: bool = True,
+        ghost_strain: bool = True,
         **kw: Any,
     ) -> None:
         super().__init__(n, batch, **kw)
@@ -99,6 +100,9 @@ class NestedNativeFluid(Fluid):
         """The restriction filter's nodes an axis: 4 (cubic) or 2 (the children's mean)."""
         self.stress_mean = bool(stress_mean)
         """Restrict the mean stress of the finer level's last two half steps (step 3)."""
+        self.ghost_strain = bool(ghost_strain)
+        """Correct the face ghosts' stress by the strain of the finer level's departure from
+        the parent's interpolant (step 2; ``levels.c``)."""
         self.plan = LevelPlan.of(self.nesting, self.tau)
         half = self.storage == "mixed16"
         last = self.levels - 1
@@ -171,15 +175,20 @@ class NestedNativeFluid(Fluid):
         if level + 1 < self.levels:
             coupling, child = self._couplings[level], self._levels[level + 1]
             ratio = self.plan.ratios[level]
+            strain = self.plan.strains[level] if self.ghost_strain else 0.0
             if self.reflux:
                 coupling.exchange(0, lv.now)
             for theta in (0.0, 0.5):
-                coupling.ghosts(lv.now, lv.next, theta, child.now, ratio, self._shifts[level])
+                coupling.ghosts(
+                    lv.now, lv.next, theta, child.now, ratio, self._shifts[level], strain=strain
+                )
                 if self.reflux:
                     coupling.exchange(1, child.now)
                 self._advance(level + 1)
             # the restriction's stencil reaches the ghosts: bring them to t + 1 first (step 3)
-            coupling.ghosts(lv.now, lv.next, 1.0, child.now, ratio, self._shifts[level])
+            coupling.ghosts(
+                lv.now, lv.next, 1.0, child.now, ratio, self._shifts[level], strain=strain
+            )
             coupling.restrict(
                 lv.next,
                 child.now,
