@@ -159,25 +159,22 @@ def test_a_uniform_stream_under_the_frame_force_crosses_the_interface_unreflecte
         assert np.abs(rho[0][own] - 1.0).max() < 1e-5
 
 
-def test_a_vortex_crossing_the_interface_decays_as_on_the_uniform_fine_lattice() -> None:
-    """The vortex of the mass test on 16³ (τ = 0.56, ν = 0.02 lattice) carried across a
-    level of 16³ cells, against the uniform lattice of the finer spacing over the whole box
-    (32³ at τ = 0.62, two steps per level-0 step): the energy's decay rate over steps
-    20–300 within 5 %. With the mean of the 2³ children as the restriction the nested
-    lattice decays 2.5 % faster; with the cubic filter, 0.1 % (docs/studies/refinement.md;
-    at the flight τ it is 17 %, the open problem there)."""
+def _decay_over_uniform_fine(tau: float, stream: np.ndarray, steps: int, start: int) -> float:
+    """The energy decay rate of the vortex (u₀ = 0.02 on ``stream``) on 16³ with a level of
+    16³ cells, fitted over steps ``start``–``steps``, over the rate on the uniform lattice of
+    the finer spacing over the whole box (32³, two steps per level-0 step)."""
     from shared.sim.backends import make_fluid
 
-    n, nu, steps = 16, 0.02, 300
-    nested = _nested(n, 0.5 + 3 * nu, periodic=True)
-    _start_vortex(nested, 0.02, STREAM)
-    fine = make_fluid(2 * n, 1, kernels="native", tau=0.5 + 6 * nu, periodic=True)
+    n = 16
+    nested = _nested(n, tau, periodic=True)
+    _start_vortex(nested, 0.02, stream)
+    fine = make_fluid(2 * n, 1, kernels="native", tau=0.5 + 2 * (tau - 0.5), periodic=True)
     coords = (np.arange(2 * n) + 0.5) / 2 - 0.5  # the finer level's node places
-    u = taylor_green(coords, n, 0.02, STREAM)
+    u = taylor_green(coords, n, 0.02, stream)
     fine.set_macroscopic(np.ones((1, *u.shape[:-1])), u[None])
 
     def energy(r: np.ndarray, v: np.ndarray) -> np.ndarray:
-        return r * ((v - STREAM) ** 2).sum(-1)
+        return r * ((v - stream) ** 2).sum(-1)
 
     e_nested, e_fine = [], []
     for _ in range(steps):
@@ -187,8 +184,27 @@ def test_a_vortex_crossing_the_interface_decays_as_on_the_uniform_fine_lattice()
         e_nested.append(_composite(nested, energy))
         r, v = fine.macroscopic()
         e_fine.append(float(energy(r, v).astype(np.float64).sum()) / 8)
-    rate_nested, rate_fine = _decay_rate(e_nested, 20), _decay_rate(e_fine, 20)
-    assert rate_nested == pytest.approx(rate_fine, rel=0.05)
+    return _decay_rate(e_nested, start) / _decay_rate(e_fine, start)
+
+
+def test_a_vortex_crossing_the_interface_decays_as_on_the_uniform_fine_lattice() -> None:
+    """The vortex of the mass test on 16³ (τ = 0.56, ν = 0.02 lattice) carried across the
+    interface: its decay rate over steps 20–300 within 5 % of the uniform fine lattice's.
+    With the mean of the 2³ children as the restriction the nested lattice decays 2.5 %
+    faster; with the cubic filter, 0.1 % (docs/studies/refinement.md)."""
+    assert _decay_over_uniform_fine(0.56, STREAM, 300, 20) == pytest.approx(1.0, abs=0.05)
+
+
+def test_the_vortex_decays_as_on_the_uniform_fine_lattice_at_the_flight_tau() -> None:
+    """The same vortex at rest at the flight's τ = 0.50018 (ν = 6·10⁻⁵ lattice), steps
+    100–1000: within the 5 % of the resolved check. At τ near ½ the stored stress is almost
+    all the part that cancels the streaming's own diffusion, so the ghosts' stress must
+    agree with the finer level's velocities to within (τ − ½) of itself: with the parent's
+    interpolated stress alone the nested lattice decays the vortex 17 % faster (the strain
+    correction of the face ghosts, docs/studies/refinement.md). With the stream crossing
+    the interface it is still 36 % faster, the open problem there."""
+    ratio = _decay_over_uniform_fine(0.50018, np.zeros(3), 1000, 100)
+    assert ratio == pytest.approx(1.0, abs=0.05)
 
 
 def test_starting_from_the_parent_interpolates_every_finer_node() -> None:

@@ -118,13 +118,16 @@ def decay(nu: float, stream: float, steps: int, start: int, variants: bool) -> d
                 fluid.step()
             values.append(uniform_total(fluid, factor, energy))
         out[label] = rate(values, start)
-    cases = {"nested": {}}
+    cases: dict[str, dict[str, Any]] = {"nested": {}}
     if variants:
         cases |= {
+            "nested, parent's ghost stress": {"ghost_strain": False},
             "nested, children's mean": {"restriction": 2},
             "nested, last stress only": {"stress_mean": False},
             "nested, no reflux": {"reflux": False},
         }
+    elif tau < 0.51:
+        cases["nested, parent's ghost stress"] = {"ghost_strain": False}
     for label, kw in cases.items():
         fluid = nested(n, tau, periodic=True, **kw)
         start_nested(fluid, field)
