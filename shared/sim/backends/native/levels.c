@@ -8,7 +8,9 @@
  * product of three-point (quadratic) Lagrange weights about the nearest parent node, at
  * parent time t + θ by linear interpolation between its two states; v* is shifted by the
  * change of the half-step body force between the levels and P rescaled by the ratio of
- * the levels' non-equilibrium stresses (shared/sim/levels.py: LevelPlan.ratios).
+ * the levels' non-equilibrium stresses (shared/sim/levels.py: LevelPlan.ratios); the face
+ * ghosts' P then gains the finer level's P of the strain by which the finer level's own
+ * velocities next to them depart from the interpolant (strain_correction in levels_body.h).
  * Restriction: each covered parent node takes the mean of its 2³ children (a box filter:
  * the finer level's shortest waves, which the parent cannot carry, average out) of ρ, ρv*
  * and P, with the inverse shift and ratio. Both are independent per node, so the results

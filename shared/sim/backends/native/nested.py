@@ -6,7 +6,10 @@ One step of a level, from its time t to t + 1 (level 0's step is the fluid's ste
 
 1. stream–collide the level (its covered nodes too: their results are replaced in 3);
 2. twice, for the finer level's two half steps: fill its ghost layer from this level at
-   t and at t + ½ (the mean of this level's states at t and t + 1), then step it;
+   t and at t + ½ (the mean of this level's states at t and t + 1), the face ghosts'
+   stress corrected by the strain of the finer level's own departure from that
+   interpolant (``levels.c``: at τ near ½ the stress must agree with the strain the
+   finer level's links see), then step it;
 3. restrict: fill the finer level's ghosts at t + 1, then set this level's covered nodes at
    t + 1 from the finer level's nodes about them (a filter over four an axis, which
    reaches the ghosts), the stress taken as the mean of the finer level's last two
