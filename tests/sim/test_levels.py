@@ -190,7 +190,7 @@ def _decay_over_uniform_fine(tau: float, stream: np.ndarray, steps: int, start: 
 def test_a_vortex_crossing_the_interface_decays_as_on_the_uniform_fine_lattice() -> None:
     """The vortex of the mass test on 16³ (τ = 0.56, ν = 0.02 lattice) carried across the
     interface: its decay rate over steps 20–300 within 5 % of the uniform fine lattice's.
-    With the mean of the 2³ children as the restriction the nested lattice decays 2.5 %
+    With the mean of the 2³ children as the restriction the nested lattice decays 2.3 %
     faster; with the cubic filter, 0.1 % (docs/studies/refinement.md)."""
     assert _decay_over_uniform_fine(0.56, STREAM, 300, 20) == pytest.approx(1.0, abs=0.05)
 
