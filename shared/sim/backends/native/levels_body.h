@@ -24,6 +24,25 @@ static inline void LNAME(put)(float *d32, PTYPE *d16, size_t total, size_t c, co
     for (int k = 0; k < 6; k++) d16[k * total + c] = (PTYPE)(m[4 + k] * ratio * p_scale);
 }
 
+/* m += the parent's ρ, ρv* (weights wa, wb of its states a and b) and P (pa, pb) at the
+ * point of quadratic weights wx, wy, wz about parent node (px, py, pz) of simulation b. */
+static inline void LNAME(interpolate)(const float *a32, const PTYPE *a16, const float *b32,
+                                      const PTYPE *b16, size_t tc, int b, int nc, int px,
+                                      int py, int pz, const float *wx, const float *wy,
+                                      const float *wz, float wa, float wb, float pa, float pb,
+                                      float p_inv, float *m) {
+    for (int i = 0; i < 3; i++)
+        for (int k = 0; k < 3; k++)
+            for (int l = 0; l < 3; l++) {
+                const float w = wx[i] * wy[k] * wz[l];
+                const size_t c = (((size_t)b * nc + px - 1 + i) * nc + py - 1 + k) * nc + pz - 1 + l;
+                if (wa != 0.0f || pa != 0.0f)
+                    LNAME(gather)(a32, a16, tc, c, w * wa, w * pa, p_inv, m);
+                if (wb != 0.0f || pb != 0.0f)
+                    LNAME(gather)(b32, b16, tc, c, w * wb, w * pb, p_inv, m);
+            }
+}
+
 /* The face ghosts' stress made consistent with the finer level's own velocities (called by
  * samara_level_ghosts once the ghosts hold the parent's ρ, v*, P). At τ near ½ the stored
  * stress P ≈ ρ c_s² S is almost all the part that cancels the streaming's own diffusion,
@@ -63,15 +82,8 @@ static void LNAME(strain_correction)(int nb, int nc, const float *a32, const flo
             float wx[3], wy[3], wz[3], m[10] = {0.0f};
             const int px = parent_of(n1[0], lo, wx), py = parent_of(n1[1], lo, wy);
             const int pz = parent_of(n1[2], lo, wz);
-            for (int i = 0; i < 3; i++)
-                for (int k = 0; k < 3; k++)
-                    for (int l = 0; l < 3; l++) {
-                        const float w = wx[i] * wy[k] * wz[l];
-                        const size_t c =
-                            (((size_t)b * nc + px - 1 + i) * nc + py - 1 + k) * nc + pz - 1 + l;
-                        if (wa != 0.0f) LNAME(gather)(a32, NULL, tc, c, w * wa, 0.0f, 0.0f, m);
-                        if (wb != 0.0f) LNAME(gather)(b32, NULL, tc, c, w * wb, 0.0f, 0.0f, m);
-                    }
+            LNAME(interpolate)(a32, NULL, b32, NULL, tc, b, nc, px, py, pz, wx, wy, wz, wa, wb,
+                               0.0f, 0.0f, 0.0f, m);
             float grad[3]; /* ∂_n d_c */
             for (int k = 0; k < 3; k++)
                 grad[k] = sign * (f32[(k + 1) * tf + c1] - (m[k + 1] / m[0] + shift[3 * b + k]));
@@ -140,17 +152,8 @@ int LNAME(samara_level_ghosts)(int nb, int nc, const float *a32, const PTYPE *a1
         for (int jz = 0; jz < nf; jz += nf - 1) {
             const int pz = parent_of(jz, lo, wz);
             float m[10] = {0.0f};
-            for (int i = 0; i < 3; i++)
-                for (int k = 0; k < 3; k++)
-                    for (int l = 0; l < 3; l++) {
-                        const float w = wx[i] * wy[k] * wz[l];
-                        const size_t c =
-                            (((size_t)b * nc + px - 1 + i) * nc + py - 1 + k) * nc + pz - 1 + l;
-                        if (wa != 0.0f || pa != 0.0f)
-                            LNAME(gather)(a32, a16, tc, c, w * wa, w * pa, p_inv, m);
-                        if (wb != 0.0f || pb != 0.0f)
-                            LNAME(gather)(b32, b16, tc, c, w * wb, w * pb, p_inv, m);
-                    }
+            LNAME(interpolate)(a32, a16, b32, b16, tc, b, nc, px, py, pz, wx, wy, wz, wa, wb, pa,
+                               pb, p_inv, m);
             LNAME(put)(f32, f16, tf, row_f + jz, m, shift + 3 * b, ratio, p_scale);
         }
     }
