@@ -73,6 +73,10 @@ class FitSettings:
     (fraction of the diagonal), where that is under half of them (0: every face counts
     at every width). A wide kernel cannot tell a cluster from its faces, and the data
     term's cost falls with the square of the count."""
+    first_step: float = 0.0
+    """How far, as a fraction of the stage's data-term width, L-BFGS-B's first step (and its
+    first after each restart) may move the shape (0: a unit step in the momentum, scipy's
+    own). A step beyond the width the data term resolves makes the line search fail."""
     goal: float = 0.0
     """The fit ends after the first stage whose shape lies within this relative distance
     of the target (mean surface distance over the diagonal, both ways; 0: run every stage)."""
@@ -98,6 +102,7 @@ UNSEEN = FitSettings(
     window=5,
     goal=0.003,
     cluster_factor=60.0,
+    first_step=0.25,
 )
 """Coarse to fine in both the data term's width and the momentum's resolution, from the
 library's nearest blend (or zero): a wide kernel on a few control points sees the target's

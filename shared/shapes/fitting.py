@@ -31,12 +31,13 @@ from __future__ import annotations
 import contextlib
 import time
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 
 from shared.errors import InvalidInput
+from shared.shapes.fit_lbfgs import LbfgsStage, minimise
 from shared.shapes.fit_settings import (
     SMALL_PROBLEM_PAIRS,
     FitResult,
@@ -114,56 +115,6 @@ def fit_momentum(
             return _fit(template, target, settings, backend, initial, library, progress)
     finally:
         torch.set_num_threads(threads)
-
-
-class _Stage:
-    """One L-BFGS-B run: scipy's float64 vector in, torch's loss and gradient out.
-
-    ``objective()`` returns (loss, data term); with ``tolerance`` > 0 the run stops (by
-    StopIteration from the callback, which scipy honours) once the data term fell by less
-    than that fraction over the last ``window`` iterations.
-    """
-
-    def __init__(
-        self,
-        p: Any,
-        objective: Callable[[], tuple[Any, Any]],
-        history: list[float],
-        total: int,
-        progress: ProgressFn | None,
-        memory: int,
-        tolerance: float = 0.0,
-        window: int = 5,
-    ) -> None:
-        self.p, self.objective, self.history = p, objective, history
-        self.total, self.progress, self.memory = total, progress, memory
-        self.tolerance, self.window = tolerance, window
-        self.last = float("nan")
-        self.last_data = float("nan")
-        self.data: list[float] = []
-        self.converged = False
-
-    def value_and_grad(self, x: np.ndarray) -> tuple[float, np.ndarray]:
-        import torch
-
-        with torch.no_grad():
-            self.p.copy_(torch.from_numpy(x.reshape(self.p.shape)))
-        self.p.grad = None
-        loss, data = self.objective()
-        loss.backward()
-        self.last, self.last_data = float(loss.detach()), float(data.detach())
-        return self.last, self.p.grad.detach().cpu().numpy().astype(np.float64).ravel()
-
-    def on_iteration(self, x: np.ndarray) -> None:
-        self.history.append(self.last)
-        self.data.append(self.last_data)
-        if self.progress is not None:
-            self.progress(len(self.history), self.total, self.last)
-        if self.tolerance > 0 and len(self.data) > self.window:
-            before = self.data[-1 - self.window]
-            if before - self.data[-1] < self.tolerance * abs(before):
-                self.converged = True
-                raise StopIteration
 
 
 def control_point_indices(template: TriangleMesh, count: int) -> np.ndarray:
@@ -306,42 +257,6 @@ def data_term_at(
     return DataTerm(kernel, target_measure, t_self, shape_clusters)
 
 
-def _minimise(stage: _Stage, x0: np.ndarray, iterations: int, bounds: Any = None) -> np.ndarray:
-    """L-BFGS-B from ``x0`` for at most ``iterations`` iterations; the point it ends on.
-
-    With the stage's tolerance, scipy's own tests (which stop on one small step) are off,
-    and a run L-BFGS-B gives up early (its line search failed) starts again from where it
-    got to, with a fresh memory, while the data term still falls.
-    """
-    from scipy.optimize import minimize
-
-    options: dict[str, Any] = {
-        "maxiter": iterations,
-        "maxcor": stage.memory,
-        "maxfun": 3 * iterations,
-    }
-    if stage.tolerance > 0:
-        options.update(ftol=0.0, gtol=0.0)
-    x = np.asarray(x0)
-    left = iterations
-    while True:
-        done = len(stage.data)
-        answer = minimize(
-            stage.value_and_grad,
-            x,
-            jac=True,
-            method="L-BFGS-B",
-            bounds=bounds,
-            callback=stage.on_iteration,
-            options={**options, "maxiter": left, "maxfun": 3 * left},
-        )
-        x = np.asarray(answer.x)
-        ran = len(stage.data) - done
-        left -= ran
-        if stage.tolerance <= 0 or stage.converged or left <= 0 or ran == 0:
-            return x
-
-
 def nearest_blend(
     problem: _Problem,
     target: TriangleMesh,
@@ -387,9 +302,25 @@ def nearest_blend(
 
     x0 = np.zeros(len(chosen))
     x0[0] = 1.0
-    stage = _Stage(weights, objective, history, total, progress, settings.history)
-    w = _minimise(stage, x0, settings.blend_iterations, bounds=[(0.0, 1.0)] * len(chosen))
+    stage = LbfgsStage(weights, objective, history, total, progress, settings.history)
+    w = minimise(stage, x0, settings.blend_iterations, bounds=[(0.0, 1.0)] * len(chosen))
     return {key: float(v) for key, v in zip(chosen, w, strict=True)}
+
+
+def step_reach(problem: _Problem, distance: float) -> Callable[[np.ndarray], float]:
+    """The length of a momentum step along the unit direction -g (g: the gradient, flat)
+    whose initial velocity field moves no control point by more than ``distance``."""
+    q = problem.q_control.detach().cpu().numpy().astype(np.float64)
+
+    def reach(gradient: np.ndarray) -> float:
+        norm = float(np.linalg.norm(gradient))
+        if norm == 0 or not np.isfinite(norm):
+            return 1.0
+        v, _ = problem.backend.field(q, gradient.reshape(q.shape) / norm, problem.settings.sigma)
+        speed = float(np.linalg.norm(v, axis=1).max())
+        return distance / speed if speed > 0 else 1.0
+
+    return reach
 
 
 def stage_control_points(settings: FitSettings, n_vertices: int) -> list[int]:
@@ -496,12 +427,13 @@ def _fit(
         )
     else:
         full0 = np.zeros((n, 3))
-    full = full0
-    data_value = float("nan")
     last = len(settings.widths) - 1
-    for index, (width, iterations, count) in enumerate(
-        zip(settings.widths, settings.iterations, counts, strict=True)
-    ):
+
+    def run_stage(
+        index: int, full: np.ndarray, name: str
+    ) -> tuple[np.ndarray, float, float, StageReport | None]:
+        """One stage from ``full`` (N, 3): its momentum (N, 3), objective, data term and report."""
+        width, iterations, count = settings.widths[index], settings.iterations[index], counts[index]
         clock = time.perf_counter()
         problem = problem_of(count)
         p = torch.tensor(on_control(problem, full), dtype=real, device=device, requires_grad=True)
@@ -509,18 +441,16 @@ def _fit(
         coarse = settings.coarse_steps if index < last else None
         steps = settings.steps if coarse is None else coarse
 
-        def objective(
-            problem: _Problem = problem,
-            p: torch.Tensor = p,
-            data: DataTerm = data,
-            steps: int = steps,
-        ) -> tuple:
+        def objective() -> tuple:
             e = problem.data_term(p, data, steps)
             v0, _ = backend.field_torch(problem.q_control, p, settings.sigma)
             kinetic = 0.5 * (p * v0).sum()
             return settings.data_weight * e + kinetic, e
 
-        stage = _Stage(
+        reach = None
+        if settings.first_step > 0:
+            reach = step_reach(problem, settings.first_step * width * diagonal)
+        stage = LbfgsStage(
             p,
             objective,
             history,
@@ -529,23 +459,36 @@ def _fit(
             settings.history,
             settings.tolerance,
             settings.window,
+            reach,
         )
         before = len(history)
-        x = _minimise(stage, p.detach().cpu().numpy().astype(np.float64).ravel(), iterations)
+        x = minimise(stage, p.detach().cpu().numpy().astype(np.float64).ravel(), iterations)
         with torch.no_grad():
             p.copy_(torch.from_numpy(x.reshape(p.shape)))
-            data_value = float(objective()[1])
-        full = on_template(problem, p.detach().cpu().numpy().astype(np.float64))
+            loss, e = objective()
+        momentum = p.detach().cpu().numpy()
+        report = None
         if settings.goal > 0 or settings.tolerance > 0:
-            report = _report(
-                problem,
-                f"stage {index + 1}",
-                width,
-                len(history) - before,
-                clock,
-                p.detach().cpu().numpy(),
-                target,
-            )
+            done = len(history) - before
+            report = _report(problem, name, width, done, clock, momentum, target)
+        return on_template(problem, momentum.astype(np.float64)), float(loss), float(e), report
+
+    full = full0
+    data_value = float("nan")
+    for index in range(len(settings.widths)):
+        full, loss, data_value, report = run_stage(index, full, f"stage {index + 1}")
+        if index == 0 and blend and np.any(full0):
+            # the blend of other shapes may lie in another basin than the target's: the
+            # first stage runs from zero momentum too, and the lower objective goes on
+            other = run_stage(0, np.zeros((n, 3)), "stage 1")
+            if other[1] < loss:
+                blend = {}
+                if report is not None:
+                    stages.append(replace(report, name="stage 1 from the blend"))
+                full, loss, data_value, report = other
+            elif other[3] is not None:
+                stages.append(replace(other[3], name="stage 1 from zero"))
+        if report is not None:
             stages.append(report)
             if settings.goal > 0 and report.relative_distance <= settings.goal:
                 break
