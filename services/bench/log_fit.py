@@ -19,7 +19,7 @@ from typing import Any
 from shared.shapes.fit_settings import UNSEEN, FitSettings
 from shared.shapes.fitting import fit_momentum
 from shared.shapes.library import SeedLibrary
-from shared.shapes.log_protocol import ProtocolTarget, protocol_targets
+from shared.shapes.log_protocol import ProtocolTarget, protocol_names, protocol_targets
 
 MEDIAN_GOAL = 0.01
 """The protocol's bar: the median fit within 1 % of the target's diagonal."""
@@ -64,18 +64,16 @@ def log_fit_benchmark(
     """Fit the protocol's targets (those in ``names``, or all); the report with its summary."""
     import torch
 
-    targets = protocol_targets(library)
-    protocol = [t.name for t in targets]
+    protocol = protocol_names(library)
     if names:
-        known = {t.name for t in targets}
-        missing = sorted(set(names) - known)
+        missing = sorted(set(names) - set(protocol))
         if missing:
             from shared.errors import UnknownKey
 
             raise UnknownKey(
-                f"no protocol target {', '.join(missing)} (targets: {', '.join(sorted(known))})"
+                f"no protocol target {', '.join(missing)} (targets: {', '.join(sorted(protocol))})"
             )
-        targets = [t for t in targets if t.name in names]
+    targets = protocol_targets(library, names=names or None)
     settings = replace(UNSEEN, backend=backend)
     rows = []
     for index, target in enumerate(targets):

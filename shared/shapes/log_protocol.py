@@ -15,6 +15,7 @@ distance both ways over the target's bounding-box diagonal (``FitResult.relative
 
 from __future__ import annotations
 
+from collections.abc import Collection
 from dataclasses import dataclass
 
 import numpy as np
@@ -138,13 +139,16 @@ def protocol_names(library: SeedLibrary, randoms: int = len(RANDOM_LIFTS)) -> li
 
 
 def protocol_targets(
-    library: SeedLibrary, randoms: int = len(RANDOM_LIFTS)
+    library: SeedLibrary, randoms: int = len(RANDOM_LIFTS), names: Collection[str] | None = None
 ) -> list[ProtocolTarget]:
     """Every target of the protocol, species by species (the first seed of each), then the
-    random shapes (``randoms`` of them), with :data:`REMESHED` remeshed."""
+    random shapes (``randoms`` of them), with :data:`REMESHED` remeshed; only those in
+    ``names`` where given (the others are not shot)."""
     template = library.template
     out: list[ProtocolTarget] = []
     for key in species_representatives(library):
+        if names is not None and key not in names:
+            continue
         species = library.species.get(key, key)
         members = species_members(library, species) if library.species else (key,)
         out.append(
@@ -153,6 +157,8 @@ def protocol_targets(
     energy = library_energy(library)
     for index, lift in enumerate(RANDOM_LIFTS[:randoms]):
         name = f"random{index}"
+        if names is not None and name not in names:
+            continue
         mesh = shot(template, random_smooth_momentum(template, index, energy, lift))
         kind = "random"
         if name in REMESHED:
