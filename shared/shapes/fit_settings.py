@@ -105,11 +105,15 @@ UNSEEN = FitSettings(
     first_step=0.25,
 )
 """Coarse to fine in both the data term's width and the momentum's resolution, from the
-library's nearest blend (or zero): a wide kernel on a few control points sees the target's
-overall shape, where a fine one on hundreds of points would stall in the first local
-minimum; each stage runs while its data term still falls, and the fit ends after the
-first stage within 0.3 % of the target (a third of the protocol's median bar): the finest
-stages cost the most and, once there, move the shape by less than that."""
+library's nearest blend or zero momentum, whichever ends the first stage lower (a blend of
+other species can sit in another basin than the target's): a wide kernel on a few control
+points sees the target's overall shape, where a fine one on hundreds of points would stall
+in the first local minimum; each stage runs while its data term still falls, its first
+step moving the shape by a quarter of the stage's width (a unit step in the momentum
+flings it far past what the data term resolves, and the line search gives up with the
+stage unmoved), and the fit ends after the first stage within 0.3 % of the target (a third
+of the protocol's median bar): the finest stages cost the most and, once there, move the
+shape by less than that."""
 
 
 @dataclass(frozen=True)

@@ -16,8 +16,10 @@ on a farthest-point sample of the template's vertices and the others ride the ge
 without any, at O(N·M) a step instead of O(N²) (:func:`shared.shapes.shooting.exp_map_torch_carrying`);
 the answer, zero off the sample, is an ordinary (N, 3) momentum. :data:`UNSEEN`, the fit of
 ``samara shape fit``, goes coarse to fine in the control points too (16 to 512, each
-sample part of the next), lets each stage run while its data term falls, and ends once the
-shape is within 0.3 % of the target; its protocol (:mod:`shared.shapes.log_protocol`)
+sample part of the next), runs its first stage from zero momentum as well as from the
+blend and goes on from the lower, scales L-BFGS-B's first step to the stage's data-term
+width (:func:`shared.shapes.fit_lbfgs.minimise`), lets each stage run while its data term
+falls, and ends once the shape is within 0.3 % of the target; its protocol (:mod:`shared.shapes.log_protocol`)
 holds it to shapes far from every library blend.
 
 Every part is deterministic (the native kernels fix their summation order, the face
@@ -307,16 +309,19 @@ def nearest_blend(
     return {key: float(v) for key, v in zip(chosen, w, strict=True)}
 
 
-def step_reach(problem: _Problem, distance: float) -> Callable[[np.ndarray], float]:
-    """The length of a momentum step along the unit direction -g (g: the gradient, flat)
-    whose initial velocity field moves no control point by more than ``distance``."""
-    q = problem.q_control.detach().cpu().numpy().astype(np.float64)
+def step_reach(
+    control: np.ndarray, backend: KernelBackend, sigma: float, distance: float
+) -> Callable[[np.ndarray], float]:
+    """reach(g): the length of a momentum step on the ``control`` points (M, 3) along the
+    unit direction of g (the gradient, flat) whose velocity field moves none of them by
+    more than ``distance``; 1 where g is zero or not finite."""
+    q = np.asarray(control, dtype=np.float64)
 
     def reach(gradient: np.ndarray) -> float:
         norm = float(np.linalg.norm(gradient))
         if norm == 0 or not np.isfinite(norm):
             return 1.0
-        v, _ = problem.backend.field(q, gradient.reshape(q.shape) / norm, problem.settings.sigma)
+        v, _ = backend.field(q, np.reshape(gradient, q.shape) / norm, sigma)
         speed = float(np.linalg.norm(v, axis=1).max())
         return distance / speed if speed > 0 else 1.0
 
@@ -449,7 +454,10 @@ def _fit(
 
         reach = None
         if settings.first_step > 0:
-            reach = step_reach(problem, settings.first_step * width * diagonal)
+            control = problem.q_control.detach().cpu().numpy()
+            reach = step_reach(
+                control, backend, settings.sigma, settings.first_step * width * diagonal
+            )
         stage = LbfgsStage(
             p,
             objective,

@@ -170,3 +170,42 @@ def test_log_on_control_points_answers_a_momentum_zero_off_them(small_template) 
         small_template, target, FitSettings(widths=(), iterations=()), library=library
     )
     assert result.relative_distance < start.relative_distance
+
+
+def test_a_first_step_of_its_reach_moves_the_fastest_control_point_that_far(
+    small_template,
+) -> None:
+    from shared.shapes.fitting import step_reach
+    from shared.shapes.kernels import DEFAULT_SIGMA, resolve_backend
+
+    backend = resolve_backend("auto")
+    q = np.asarray(small_template.vertices[:30])
+    g = 1e3 * smooth_momentum(small_template, seed=3)[:30].astype(np.float64).ravel()
+    reach = step_reach(q, backend, DEFAULT_SIGMA, 0.02)
+    length = reach(g)
+    step = (length * g / np.linalg.norm(g)).reshape(q.shape)
+    v, _ = backend.field(q, step, DEFAULT_SIGMA)
+    assert np.linalg.norm(v, axis=1).max() == pytest.approx(0.02, rel=1e-6)
+    assert reach(10 * g) == pytest.approx(length, rel=1e-9)  # the direction's, not g's size
+    assert reach(np.zeros_like(g)) == 1.0
+
+
+def test_the_first_stage_also_runs_from_zero_and_the_lower_objective_goes_on(
+    small_template,
+) -> None:
+    library = {f"s{k}": smooth_momentum(small_template, seed=30 + k) for k in range(2)}
+    truth = 0.5 * library["s0"] + smooth_momentum(small_template, seed=41)
+    target = small_template.with_vertices(
+        exp_map(small_template.vertices, truth).points.astype(np.float64)
+    )
+    settings = FitSettings(
+        widths=(0.2, 0.1), iterations=(10, 10), blend_candidates=2, tolerance=0.01, first_step=0.25
+    )
+    result = fit_momentum(small_template, target, settings, library=library)
+    names = [s.name for s in result.stages]
+    assert names[0] == "blend" and names.count("stage 1") == 1 and names[-1] == "stage 2"
+    from_blend, from_zero = "stage 1 from the blend" in names, "stage 1 from zero" in names
+    assert from_blend != from_zero  # the start that lost is reported under its own name
+    assert bool(result.blend) == from_zero  # the blend is the fit's start only where it won
+    again = fit_momentum(small_template, target, settings, library=library)
+    np.testing.assert_array_equal(again.momentum, result.momentum)
