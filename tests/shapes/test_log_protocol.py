@@ -126,9 +126,10 @@ def test_withhold_species_must_name_a_species_of_the_library(seeds_dir: Path) ->
 @pytest.mark.xfail(
     strict=True,
     raises=AssertionError,
-    reason="measured (docs/studies/log-fit.json): seed120 with its species withheld fits to "
-    "3.87 % and the shape of random momentum random4 (out of plane x4) to 4.59 %, above the 2 % "
-    "bar; random3 fits to 0.25 %",
+    reason="measured (docs/studies/log-fit.json, 17 of the 19 targets): median 0.27 %, but "
+    "seed10 and seed20, each with its species withheld, fit to 2.53 % and 2.31 %, above the "
+    "2 % bar: the stopping rule (the data term down by less than 1 % over 5 iterations) ends "
+    "their later stages while the data term still falls",
 )
 def test_log_protocol_fits_every_target_within_the_bars(seeds_dir: Path) -> None:
     """One seed of every species with its species withheld, five random shapes of the
