@@ -24,7 +24,8 @@ VEIN_HELP = "+x or -x: give a wing laid along y a leading-edge vein on that edge
 """Help of ``--vein`` (see ``SimulationSpec.vein_fraction``, docs/studies/autorotation.md)."""
 
 DEFAULT_VEIN_FRACTION = 0.3
-"""Vein share of ``--vein`` without ``--vein-fraction``: mid-window of docs/studies/autorotation.md."""
+"""Vein share of ``--vein`` without ``--vein-fraction``: the built-in wing's fastest steady spin
+(docs/studies/autorotation.md)."""
 
 KERNELS_HELP = "the simulator backend: auto, native (C, CPU) or taichi (default: the settings')"
 """Help of ``--kernels`` (``shared.sim.backends``; ``Settings.kernels``, auto by default)."""

@@ -34,8 +34,8 @@ from shared.shapes.mesh import TriangleMesh
 from shared.sim.rigid import NUT_RADIUS_CELLS, MassModel
 
 NATURAL_VEIN_SHARE = 0.3
-"""Share of the shell's mass on the leading-edge vein of ``natural`` (the middle of the
-window in which the built-in wing spins steadily, docs/studies/autorotation.md), unless
+"""Share of the shell's mass on the leading-edge vein of ``natural`` (the share at
+which the built-in wing spins fastest while keeping one sense, docs/studies/autorotation.md), unless
 ``spec.vein_fraction`` names another."""
 
 Model = Callable[[TriangleMesh, np.ndarray, SimulationSpec, "np.ndarray | None"], MassModel]

@@ -52,7 +52,7 @@ def test_single_wing_autorotates_and_a_disk_does_not(
 @pytest.mark.long
 def test_a_wing_with_a_leading_edge_vein_autorotates_led_by_its_heavy_edge() -> None:
     """The built-in maple-like wing with 30 % of its shell's mass on a leading-edge vein
-    (docs/studies/autorotation.md: 20-35 % all autorotate on this lattice, the uniform shell of
+    (docs/studies/autorotation.md: 15-30 % all spin steadily on this lattice, the uniform shell of
     docs/architecture.md §5 tumbles): it settles into a steady spin about the vertical, turning so that
     the heavy edge leads, the other way round when the vein is on the other edge; the flat
     disk does not spin."""
