@@ -44,7 +44,7 @@ test-fast: install
 # with each of its task files (its claim: at least 15 % slower than the best base, the paired
 # interval below zero); not in `make test`.
 test-long: install
-	$(BIN)/python -m pytest -m long
+	$(BIN)/python -m pytest -m long --durations=0
 
 # The whole Log* protocol (every species withheld in turn, five random shapes, two remeshed):
 # half an hour on 2 cores; docs/studies/log-fit.md.
