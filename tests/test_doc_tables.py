@@ -235,3 +235,28 @@ def test_the_taylor_green_table_pairs_the_constants_of_each_lattice(tmp_path: Pa
     assert lines[0].endswith("| rate / molecular, C = 0.14 | rate / molecular, C = 0 |")
     assert lines[2] == "| 16³ | 10 | 0.020 | 4.490 | 1.031 |"
     assert lines[3] == "| 32³ | 10 | 0.005 | – | 0.991 |"
+
+
+def test_the_lbm_bench_takes_the_median_of_each_configurations_invocations(
+    tmp_path: Path,
+) -> None:
+    line = {"kernels": "native", "grid": 41, "batch": 1, "steps": 500, "threads": 2}
+    runs = [
+        {**line, "run": "single", "mlups": m, "ms_per_step": 68.921 / m, "load_average": [a, 0, 0]}
+        for m, a in ((40.0, 0.5), (50.0, 1.5), (44.0, 0.9))
+    ] + [
+        {
+            **line,
+            "run": "batch4",
+            "batch": 4,
+            "mlups": 46.0,
+            "ms_per_step": 6.0,
+            "load_average": [1.0, 0, 0],
+        }
+    ]
+    (tmp_path / "bench.jsonl").write_text("\n".join(map(json.dumps, runs)) + "\n")
+    rows = render("lbm-bench", Path("bench.jsonl"), tmp_path).splitlines()[2:]
+    assert rows == [
+        "| single | native, 41³, batch 1, 500 steps, 2 threads | 3 | 44.0 | 40.0–50.0 | 1.57 | 0.5–1.5 |",
+        "| batch4 | native, 41³, batch 4, 500 steps, 2 threads | 1 | 46.0 | 46.0–46.0 | 6.00 | 1.0–1.0 |",
+    ]

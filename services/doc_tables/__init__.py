@@ -39,6 +39,7 @@ from services.doc_tables.paper import (
 from services.doc_tables.studies import (
     divergence_sweep,
     fidelity_study,
+    lbm_bench,
     mass_model_anatomy,
     optimiser_comparison,
     taylor_green_decay,
@@ -62,6 +63,11 @@ PAGES = ("README.md", "docs")
 def read_json(source: Path, root: Path) -> Any:
     """One JSON file: the source of most kinds (``root`` is not needed)."""
     return json.loads(source.read_text())
+
+
+def read_json_lines(source: Path, root: Path) -> Any:
+    """A file of one JSON object a line (a benchmark's invocations)."""
+    return [json.loads(line) for line in source.read_text().splitlines() if line.strip()]
 
 
 def _read_peer_folder(source: Path, root: Path) -> Any:
@@ -96,6 +102,12 @@ TABLE_KINDS: dict[str, TableKind] = {
         TableKind("optimizers", "samara study optimizers' report", optimiser_comparison),
         TableKind("fidelity", "samara study fidelity's summary.json", fidelity_study),
         TableKind("divergence-sweep", "docs/data/divergence/collect.py's JSON", divergence_sweep),
+        TableKind(
+            "lbm-bench",
+            "docs/data/performance/bench.sh's JSON lines",
+            lbm_bench,
+            read=read_json_lines,
+        ),
         TableKind("vein-sweep", "docs/data/autorotation/vein.py's JSON", vein_sweep),
         TableKind(
             "mass-model-anatomy", "docs/data/mass-models/anatomy.py's JSON", mass_model_anatomy

@@ -5,6 +5,7 @@ wrote."""
 
 from __future__ import annotations
 
+import statistics
 from typing import Any
 
 from services.doc_tables.cells import blend, number, spread, table
@@ -218,5 +219,42 @@ def taylor_green_decay(report: dict[str, Any]) -> str:
         "steps",
         "u₀ (lattice)",
         *(f"rate / molecular, C = {c:g}" for c in constants),
+    )
+    return table(header, rows)
+
+
+def lbm_bench(runs: list[dict[str, Any]]) -> str:
+    """``samara bench lbm --json`` lines, each tagged with its configuration's ``run`` name
+    (``docs/data/performance/bench.sh``): per configuration, in the order first met, the
+    median over its invocations of MLUPS (the batch's aggregate) and of ms a step, the range of
+    MLUPS, and the range of the 1-minute load average the invocations saw."""
+    groups: dict[str, list[dict[str, Any]]] = {}
+    for r in runs:
+        groups.setdefault(r["run"], []).append(r)
+    rows: list[tuple[object, ...]] = []
+    for name, group in groups.items():
+        first = group[0]
+        mlups = sorted(r["mlups"] for r in group)
+        loads = [r["load_average"][0] for r in group]
+        rows.append(
+            (
+                name,
+                f"{first['kernels']}, {first['grid']}³, batch {first['batch']}, "
+                f"{first['steps']:,} steps, {first['threads']} threads",
+                len(group),
+                number(statistics.median(mlups), 1),
+                f"{number(mlups[0], 1)}–{number(mlups[-1], 1)}",
+                number(statistics.median(r["ms_per_step"] for r in group), 2),
+                f"{number(min(loads), 1)}–{number(max(loads), 1)}",
+            )
+        )
+    header = (
+        "run",
+        "configuration",
+        "invocations",
+        "median MLUPS",
+        "MLUPS range",
+        "median ms a step",
+        "load average",
     )
     return table(header, rows)
