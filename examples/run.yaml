@@ -17,8 +17,8 @@
 #
 # Why this budget: 3 iterations of the centre and three probes (four flights an iteration,
 # the fewest that fit a gradient of 3 weights), then 4 fresh launches of the start, each
-# base and the optimised design: 28 flights of 7000 steps, 1191 CPU-seconds on a loaded
-# machine, an estimated 6-10 min on 2 quiet cores (docs/results.md, "`make run`"). Started
+# base and the optimised design: 28 flights of 7000 steps, 12 min 35 s of wall time on 2
+# idle cores (docs/results.md, "`make run`": over the 10 minutes it should fit). Started
 # at seed00 alone, the best of the three bases, so the gain is over the best base, not over
 # a poor start. The paper's ZeroGrads moves each weight by at most 0.03 an iteration (3 Adam
 # steps of 0.01), a reach of 3 over its 100 iterations; in 3 iterations that step would

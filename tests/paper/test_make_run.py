@@ -67,8 +67,8 @@ def test_make_run_task_files_read_a_settled_descent(name: str) -> None:
 FLIGHT_STEPS_MAX = 28 * 7000
 """The most lattice steps on 41³ that `make run` may fly in all, task flights and
 re-flights: what the measured run of the natural task flies (docs/results.md, "`make run`",
-its CPU time), the larger of the two, estimated there to fit 10 minutes on 2 quiet
-cores."""
+its time), the larger of the two: 12 min 35 s on 2 idle cores, so a task that flies more
+is slower still."""
 
 
 def _makefile_default(name: str) -> str:
