@@ -17,15 +17,15 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 # The main job: design a seed that falls slowly (the steady descent over the last 30 % of a
-# 0.7 s flight, when the seeds have settled into their terminal fall) from three natural
+# 0.7 s flight, when the seeds have settled into their terminal fall) from two natural
 # seeds (the built-in library's two dipterocarp-like shapes where ../shared/seeds is absent)
 # on the default 41³ lattice, embedded (SQLite + inline executor), then re-fly the start,
 # each base and the optimised design under RUN_REFLIGHTS fresh α and compare them launch by
 # launch: the table and the paired verdicts are printed and land, with the figures, in
-# $(RUN_OUT). 24-28 flights: minutes on 2 cores (docs/results.md, "`make run`"). Started
+# $(RUN_OUT). 18 flights, within 10 minutes on 2 cores (docs/results.md, "`make run`"). Started
 # again it finds its finished study there; `rm -rf $(RUN_OUT)` starts over.
 RUN_OUT ?= out/run
-RUN_REFLIGHTS ?= 4
+RUN_REFLIGHTS ?= 3
 RUN_TASK ?= $(if $(wildcard ../shared/seeds/natural5000/momenta.npz),examples/run.yaml,examples/run-builtin.yaml)
 run: install
 	$(BIN)/samara study paper descent --task $(RUN_TASK) --reflights $(RUN_REFLIGHTS) --out $(RUN_OUT)

@@ -7,10 +7,10 @@
 # They fall faster than the natural seeds and settle later (v_t/g = 0.22-0.23 s), yet over
 # the tail, from 0.49 s, they fall at 98-99 % of their descent over the last 30 % of a 1 s
 # flight (docs/results.md, "`make run`").
-# Two weights: 4 iterations of the centre and two probes (three flights an iteration, the
-# fewest that fit a gradient of 2 weights), then 4 fresh launches of the start, both bases
-# and the optimised design: 24 flights of 7000 steps. Started at five_wings alone, the
-# better base.
+# The same budget as examples/run.yaml, for the same 10 minutes: 3 iterations of the centre
+# and two probes (three flights an iteration, the fewest that fit a gradient of 2 weights),
+# then 3 fresh launches of both bases and the optimised design (the start is five_wings
+# alone): 18 flights of 7000 steps. Started at five_wings alone, the better base.
 name: run-builtin
 kind: descent
 library: builtin
@@ -22,7 +22,7 @@ simulation:
   steps: 7000
 optimizer:
   kind: zerograds
-  iterations: 4
+  iterations: 3
   probes: 2
   sigma: 0.15
   sigma_decay: 0.99
