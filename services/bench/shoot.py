@@ -24,7 +24,9 @@ from shared.shapes.library import SeedLibrary
 from shared.shapes.shooting import exp_map
 
 PUBLIC_CODE_SECONDS_5000 = 62.5
-"""The paper's public code, one Exp* of a 5000-vertex seed on this machine kind (docs/architecture.md §7)."""
+"""The paper's public code, one Exp* of a 5000-vertex seed on a 2-core CPU, in seconds: a
+reference printed beside the cases, not measured by this benchmark nor backed by a committed
+record."""
 
 
 @dataclass(frozen=True)
