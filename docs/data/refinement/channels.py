@@ -8,8 +8,6 @@ for ghosts that hold the parent's interpolant), or scales the ghosts' stress; th
 the scheme. Decay rates over the uniform fine lattice's, without and with the stream:
 
     PYTHONPATH=. .venv/bin/python docs/data/refinement/channels.py > docs/data/refinement/channels.json
-
-(about 15 minutes on 2 busy cores).
 """
 
 from __future__ import annotations
