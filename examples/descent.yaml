@@ -2,8 +2,8 @@
 # mass at the end). Eight natural bases (the first specimen of species 0–7), barycentric
 # weights, ZeroGrads-expectation with the public code's defaults: 100 iterations of five
 # probes and the centre, each release with its Euler angles uniform in ±0.005 rad.
-# 600 flights of 10,000 steps on 41³ (about 5 minutes each on a 2-core CPU): run it on a
-# worker pool (`samara serve` + `samara worker`), or try descent-quick.yaml first.
+# 600 flights of 10,000 steps on 41³: run it on a worker pool (`samara serve` +
+# `samara worker`), or try descent-quick.yaml first.
 name: descent
 kind: descent
 library: natural5000

@@ -3,8 +3,8 @@
 # The five bases are species of natural5000 that are single-winged samaras botanically:
 # Securidaca inappendiculata (seed70), Tipuana tipu (seed80), Loeseneriella yunnanensis
 # (seed90), Pterygota alata (seed110) and Ventilago leiocarpa (seed130). Their shot shapes
-# are each one elongated blade: planar aspect ratios 3.3, 2.9, 3.2, 2.3 and 5.3, where the
-# multi-winged species (Bluebird Vine, Hopea, Congea, Hiptage, Illigera…) lie in 0.8–1.9.
+# are each one elongated blade, where the multi-winged species (Bluebird Vine, Hopea,
+# Congea, Hiptage, Illigera…) spread their wings around the nut.
 # The paper matches the wing's mass to double-layered paper and weights the nut with wire
 # and tungsten putty: set simulation.seed_mass and nut_fraction to your prototype's.
 name: fabrication

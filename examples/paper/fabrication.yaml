@@ -12,7 +12,8 @@
 # leading edge. The public code's "40 %" nut share is not used by its mass sums: the nut is
 # the 0.08 g, the wing and the wire come on top (about 0.2 g in all). The public code stops no
 # flight for its speed; here a flight past the Mach limit is refused, and without the positivity
-# limiter (docs/studies/mass-models.md) seed130, the start, leaves it at step 4650, so it is on.
+# limiter (docs/studies/mass-models.md) seed130, the start, leaves it before the flight ends,
+# so it is on.
 name: paper-fabrication
 kind: spin
 library: natural19768
