@@ -119,9 +119,10 @@ def test_seed120_with_the_default_shell_masses_flies_its_whole_second(
 ) -> None:
     """seed120 (`natural5000`) under the default spec, `shell` masses, released level from
     rest: it tumbles (|ω_x| ≈ 13 rad/s by 0.45 s), and cells in the creases of its surface,
-    13-20 of their 26 links cut, used to grow an undamped odd-even oscillation under
-    bounce-back until the lattice passed Mach 0.4 at step 4650-5300
-    (docs/studies/divergence.md). It must fly all 10,000 steps, every cell below the limit."""
+    most of their 26 links cut, grow an undamped odd-even oscillation under bounce-back until
+    the lattice leaves its bounds (step 4650 with the recursive rebuild, 5300 with the plain
+    one: docs/studies/divergence.md, its JSON lines). Under the default `regularised` wall it
+    must fly all 10,000 steps, every cell below the limit."""
     from shared.sim import simulate
 
     seed = natural_seed("seed120")
