@@ -8,9 +8,10 @@
 # The time step is halved, dt = 5e-5 s (16,000 steps for the same 0.8 s, p(α) therefore
 # written out in SI): at dt = 1e-4 s the spinning tips of the eight bases start at Mach
 # 0.40–1.24 (area-spread shell masses) and those of the start at 0.55, past samara's Mach
-# limit of 0.4 (the public code has none); at 5e-5 s the start is at Mach 0.28 and its
-# flight stays stable for the whole 0.8 s. A design whose tips still pass the limit (seed20
-# alone: 0.62) is refused as infeasible, as one that diverges.
+# limit of 0.4 (the public code has none); at 5e-5 s the start is at Mach 0.28. A design
+# whose tips still pass the limit (seed20 alone: 0.62) is refused as infeasible, as one that
+# diverges. The launch Mach numbers: docs/data/boomerang/tip_mach.json, from
+#   PYTHONPATH=. .venv/bin/python docs/data/boomerang/tip_mach.py > docs/data/boomerang/tip_mach.json
 # Optimiser as in the public code's regression script: ten probes, σ 0.15 × 0.995 per
 # iteration, one step on the weights per iteration, α fixed; it starts at 0.25 on every
 # base (the public code starts near 0.35 each, but arbitrary weights here sum to at most 2).
