@@ -66,6 +66,17 @@ POSITIVITY_HELP = (
 WALL_HELP = "the wall rule on cut links: regularised (default) or bounce_back (docs/fidelity.md §1)"
 """Help of ``--wall`` (``SimulationSpec.wall``)."""
 
+SIMULATE_LEVELS_HELP = (
+    "nested lattice levels, each halving the spacing and time step over a cube about the seed, "
+    "which lives on the finest (native kernels; docs/studies/refinement.md)"
+)
+"""Help of ``samara simulate --levels`` (``SimulationSpec.levels``)."""
+
+LEVEL_CELLS_HELP = (
+    "nodes of its parent each finer level covers an edge, even (default: half the grid)"
+)
+"""Help of ``--level-cells`` (``SimulationSpec.level_cells``)."""
+
 FIDELITY_HELP = "a named lattice: optimise (the spec's own) or validate (1.5× finer)"
 """Help of ``--fidelity`` (``shared.sim.fidelities``)."""
 
@@ -130,6 +141,8 @@ def simulate_command(
     mesh: Path | None = typer.Option(None, "--mesh", help="a seed mesh file instead"),
     steps: int = typer.Option(10_000, "--steps", help="lattice steps (1e-4 s each)"),
     grid: int = typer.Option(41, "--grid", help="lattice edge in cells"),
+    levels: int = typer.Option(1, "--levels", help=SIMULATE_LEVELS_HELP),
+    level_cells: int | None = typer.Option(None, "--level-cells", help=LEVEL_CELLS_HELP),
     refine: float = typer.Option(1.0, "--refine", min=1.0, help=REFINE_HELP),
     fidelity: str | None = typer.Option(None, "--fidelity", help=FIDELITY_HELP),
     vein_edge: str | None = typer.Option(None, "--vein", help=VEIN_HELP),
@@ -154,6 +167,7 @@ def simulate_command(
 ) -> None:
     """Simulate one flight of a seed and write its trajectory."""
     with command_errors():
+        from shared.nesting import nest
         from shared.schemas import InitialCondition, SimulationSpec
         from shared.sim.simulator import RunOptions, simulate
         from shared.tasks.vocabulary import entry_context
@@ -166,6 +180,8 @@ def simulate_command(
         spec = SimulationSpec.model_validate(
             {
                 "grid": grid,
+                "levels": levels,
+                "level_cells": level_cells,
                 "steps": steps,
                 "arch": arch,
                 "record_every": max(1, min(100, steps // 10)),
@@ -222,6 +238,8 @@ def simulate_command(
             "mass_model": describe_mass_model(traj.mass_model, spec),
             "positivity": spec.positivity,
             "wall": spec.wall,
+            "levels": spec.levels,
+            "level_cells": next(iter(nest(spec.grid, spec.levels, spec.level_cells).cells), None),
             "steps": int(traj.diagnostics["steps"]),
             "final_position": traj.final_position,
             "final_velocity": traj.velocity[-1],

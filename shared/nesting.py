@@ -22,6 +22,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
+
 from shared.errors import InvalidInput
 
 MAX_LEVELS = 4
@@ -78,6 +80,28 @@ class Nesting:
         """Level-0 coordinate of each node along an edge of a level."""
         h = 0.5**level
         return [self.origin(level) + j * h for j in range(self.edges[level])]
+
+    @property
+    def finest_scale(self) -> int:
+        """Nodes of the finest level per level-0 cell along an axis: 2ᴸ⁻¹."""
+        return 2 ** (self.levels - 1)
+
+    def finest_half_width(self) -> float:
+        """Level-0 cells from the centre of mass to the faces of the finest level's block
+        (the grid's border layer for one level: ``shared.sim.checks.fit_half_width``). The
+        block is centred on the centre of mass on every level, so this is half its width:
+        K cells of the finest level's parent, 2⁻⁽ᴸ⁻²⁾ level-0 cells each."""
+        if self.levels == 1:
+            raise ValueError("a one-level lattice has no finer block")
+        return 0.5 * self.cells[-1] * 0.5 ** (self.levels - 2)
+
+    def to_grid(self, level: int, index: np.ndarray) -> np.ndarray:
+        """The level-0 node whose cell holds each node ``index`` (any shape, int) of a level
+        along an axis; a ghost maps to the parent node beyond the block's face."""
+        out = np.asarray(index, np.int64)
+        for parent in range(level - 1, -1, -1):
+            out = self.offsets[parent] + np.floor_divide(out - 1, 2)
+        return out
 
     @property
     def updates_per_step(self) -> int:

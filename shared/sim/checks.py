@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from shared.errors import InfeasibleDesign, InvalidInput, SimulationDiverged
+from shared.nesting import nest
 from shared.schemas import InitialCondition, SimulationSpec
 from shared.sim.units import LatticeUnits
 
@@ -97,6 +99,31 @@ def check_fit(radius_m: float, spec: SimulationSpec) -> None:
             f"of mass, and a {spec.grid}³ lattice leaves {room:.1f} ({fit_half_width(spec.grid):.1f} "
             f"to its border less a {FIT_MARGIN_CELLS:g}-cell margin); it needs a grid of at "
             f"least {smallest_fitting_grid(radius, spec.grid)} cells, or a smaller seed",
+        )
+    if spec.levels > 1:
+        _check_finest_fit(radius, spec)
+
+
+def _check_finest_fit(radius: float, spec: SimulationSpec) -> None:
+    """On nested levels the seed's walls live on the finest level alone (its cut cells, wall
+    rule and momentum exchange; ``backends.native.nested``), so its ball about the centre of
+    mass plus FIT_MARGIN_CELLS cells of the finest level's parent must lie inside the finest
+    level's block. The block is centred on the centre of mass and the grid travels with it,
+    so a seed that fits at launch stays inside at every orientation."""
+    nesting = nest(spec.grid, spec.levels, spec.level_cells)
+    parent_cell = 0.5 ** (spec.levels - 2)  # level-0 cells per cell of the finest's parent
+    half = nesting.finest_half_width()
+    room = half - FIT_MARGIN_CELLS * parent_cell
+    if radius > room:
+        need = 2 * math.ceil(radius / parent_cell + FIT_MARGIN_CELLS - 1e-9)  # K even
+        k = nesting.cells[-1]
+        raise InfeasibleDesign(
+            "size",
+            f"the seed does not fit the finest of {spec.levels} levels: it reaches "
+            f"{radius:.1f} cells from its centre of mass, and a finest block of {k} cells of "
+            f"level {spec.levels - 2} ({2 * half:g} grid cells wide) leaves {room:.1f} "
+            f"({half:g} to its faces less a {FIT_MARGIN_CELLS:g}-cell margin of level "
+            f"{spec.levels - 2}); it needs level_cells of at least {need}, or a smaller seed",
         )
 
 

@@ -78,6 +78,30 @@ class Fluid(ABC):
         write level 0, the grid (a nested fluid adds its own for the finer levels)."""
         self.levels = self.nesting.levels
 
+    # -- where the seed's walls live -------------------------------------------------------
+    @property
+    def wall_edge(self) -> int:
+        """Nodes an edge of the level that carries the cut cells (their ``n``): the grid."""
+        return self.n
+
+    @property
+    def wall_scale(self) -> int:
+        """Cells of that level per level-0 cell along an axis (a seed's vertices in level-0
+        cells times this are in its cells)."""
+        return 1
+
+    @property
+    def wall_params(self) -> Any:
+        """The parameter block the cut cells are placed by (``CutCells.update``)."""
+        return self.params
+
+    def calm(self, b: int) -> None:
+        """Simulation ``b`` of the batch at rest (ρ = 1, v = 0, no stress); the others stay."""
+        rho, vel = self.macroscopic()
+        rho[b], vel[b] = 1.0, 0.0
+        keep = (np.arange(self.batch) != b)[:, None, None, None, None]
+        self.set_macroscopic(rho, vel, self.second_order() * keep)
+
     @property
     def _p_numpy(self) -> type:
         return np.float16 if self.storage == "mixed16" else np.float32

@@ -1,7 +1,7 @@
 """The coupled flight simulation: air on a translating grid, the seed's cut cells, 6-DoF.
 
 Per step (docs/architecture.md §1, paper Sec. 6): rebuild the cut links for the seed's current
-orientation; stream–collide the air with the frame's body force −ρa and the far field at
+orientation (on the finest of nested levels, docs/studies/refinement.md §4); stream–collide the air with the frame's body force −ρa and the far field at
 −v_seed; turn the momentum exchange into force and torque; advance the rigid body (the
 linear acceleration goes to the air next step as the frame's inertial force, the rotation
 is resolved on the grid). The seed's centre of mass stays at the grid centre.
@@ -119,14 +119,13 @@ def simulate_batch(
     flights = [FlightItem(*it) for it in items]
     if not flights:
         return []
-    if spec.levels > 1:
-        # the nested fluid runs (make_fluid(levels=…), docs/studies/refinement.md), but the
-        # seed's cut cells, wall rules and momentum exchange are not on its finest level yet
-        raise ConfigurationError(
-            f"flights on {spec.levels} nested levels are not wired yet: the seed's cut cells "
-            "are not on the finest level; fly levels=1"
-        )
     backend = select_backend(opts.kernels, spec.arch, opts.threads)
+    if spec.levels > 1 and backend.name != "native":
+        # the coupling of the levels (backends/native/levels.c, nested.py) has C kernels only
+        raise ConfigurationError(
+            f"flights on {spec.levels} nested levels run on the native kernels, not "
+            f"{backend.name}: fly them with kernels='native' on the CPU, or levels=1"
+        )
     run = _BatchRun(flights, spec, opts, backend)
     return run.run(progress)
 
@@ -176,23 +175,30 @@ class _BatchRun:
             smagorinsky=spec.smagorinsky,
             positivity=spec.positivity,
             wall=spec.wall,
+            levels=spec.levels,
+            level_cells=spec.level_cells,
         )
         self.fluid.set_params(self.params)
         self.fluid.fill_uniform()
+        # the seed's walls live on the level the fluid names (the finest of nested levels):
+        # its vertices in that level's cells
+        scale = self.fluid.wall_scale
         verts, faces, vb, fb, areas = [], [], [], [], []
         offset = 0
         for b, (f, model) in enumerate(zip(flights, self.models, strict=True)):
-            v = model.vertices / spec.dx
+            v = model.vertices * (scale / spec.dx)
             verts.append(v)
             faces.append(np.asarray(f.mesh.faces) + offset)
             vb.append(np.full(len(v), b))
             fb.append(np.full(len(f.mesh.faces), b))
-            areas.append(f.mesh.area() * spec.cells_per_unit**2)
+            areas.append(f.mesh.area() * (spec.cells_per_unit * scale) ** 2)
             offset += len(v)
         surface = Surface(
             np.concatenate(verts), np.concatenate(faces), np.concatenate(vb), np.concatenate(fb)
         )
-        self.cuts = backend.make_cut_cells(self.n, self.batch, surface, np.asarray(areas))
+        self.cuts = backend.make_cut_cells(
+            self.fluid.wall_edge, self.batch, surface, np.asarray(areas)
+        )
         self.errors: list[SimulationDiverged | None] = [None] * self.batch
         self.max_mach = np.zeros(self.batch)
         self.cut_links = 0
@@ -251,7 +257,7 @@ class _BatchRun:
         self._record(records, 0)
         start = time.perf_counter()
         for step in range(1, steps + 1):
-            self.cuts.update(self.bodies.rotation, self.fluid.params)
+            self.cuts.update(self.bodies.rotation, self.fluid.wall_params)
             self.cut_links += self.cuts.n_links
             self.fluid.step(self.cuts)
             raw = self.fluid.take_wall_load()
@@ -289,7 +295,7 @@ class _BatchRun:
                 "steps": float(done),
                 "max_mach": float(self.max_mach[b]),
                 "wall_seconds": wall,
-                "mlups": self.batch * self.n**3 * done / wall / 1e6,
+                "mlups": self.batch * self.fluid.nesting.updates_per_step * done / wall / 1e6,
                 "batch": float(self.batch),
                 "mean_cut_links": self.cut_links / max(done, 1) / self.batch,
             }
@@ -329,13 +335,7 @@ class _BatchRun:
         self.accel[b] = 0.0
         if not self.alive.any():
             return
-        rho, vel = self.fluid.macroscopic()
-        rho[b], vel[b] = 1.0, 0.0
-        self.fluid.set_macroscopic(
-            rho,
-            vel,
-            self.fluid.second_order() * (np.arange(self.batch) != b)[:, None, None, None, None],
-        )
+        self.fluid.calm(b)
 
     def _emit_flow(self, step: int) -> None:
         assert self.opts.on_flow is not None
@@ -344,5 +344,16 @@ class _BatchRun:
             vel[0].astype(np.float64) * self.units.velocity
             + self.bodies.velocity[0][None, None, None, :]
         )
-        blocked = self.cuts.blocked_mask()[0] != 0
-        self.opts.on_flow(step, rho[0], world, blocked)
+        self.opts.on_flow(step, rho[0], world, self._blocked())
+
+    def _blocked(self) -> np.ndarray:
+        """(n, n, n) bool of the first simulation: the grid's cells holding a cut cell of
+        the level the walls live on (on nested levels, a cell any of whose finest nodes
+        does)."""
+        mask = self.cuts.blocked_mask()[0] != 0
+        nesting = self.fluid.nesting
+        if nesting.levels == 1:
+            return mask
+        out = np.zeros((self.n,) * 3, bool)
+        out[tuple(nesting.to_grid(nesting.levels - 1, i) for i in np.nonzero(mask))] = True
+        return out

@@ -3,6 +3,7 @@ validation."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -109,3 +110,127 @@ def drive_frame(fluid: Any, accel: np.ndarray, far: np.ndarray, steps: int) -> n
         fluid.step()
         far = far - accel
     return far
+
+
+def held_body_loads(
+    mesh: TriangleMesh,
+    cells: float,
+    n: int,
+    stream: Any,
+    steps: int,
+    tau: float,
+    *,
+    factor: int = 1,
+    wall: str = "regularised",
+    **nesting: Any,
+) -> np.ndarray:
+    """(steps, 6) force and torque on ``mesh`` (``cells`` level-0 cells per template unit,
+    centred on the centre of mass's place) held in a uniform ``stream`` (lattice units) on
+    the native kernels, in level-0 lattice units per level-0 step. ``nesting``: ``levels``
+    and ``level_cells`` of a nested fluid (the walls on its finest level); ``factor``: the
+    uniform lattice ``factor`` times finer over the same box instead (n · factor nodes,
+    τ − ½ times ``factor``, ``factor`` steps a level-0 step, its loads summed over them and
+    turned into level-0 units: momentum per step scales as δx⁴/δt, angular momentum as
+    δx⁵/δt)."""
+    from shared.nesting import center_of
+    from shared.sim.backends import make_cut_cells, make_fluid
+    from shared.sim.cutcells import Surface
+    from shared.sim.fluid import PARAMS_WIDTH
+
+    fluid = make_fluid(
+        n * factor, 1, kernels="native", tau=0.5 + factor * (tau - 0.5), wall=wall, **nesting
+    )
+    params = np.zeros((1, PARAMS_WIDTH), np.float32)
+    params[0, 3:6] = stream
+    params[0, 9:12] = center_of(n * factor)
+    fluid.set_params(params)
+    fluid.fill_uniform()
+    scale = fluid.wall_scale * factor
+    verts = mesh.vertices * (cells * scale)
+    surface = Surface(verts, mesh.faces, np.zeros(len(verts)), np.zeros(mesh.n_faces))
+    area = mesh.area() * (cells * scale) ** 2
+    cuts = make_cut_cells(fluid.wall_edge, 1, surface, np.array([area]), kernels="native")
+    cuts.update(np.eye(3)[None], fluid.wall_params)
+    loads = np.zeros((steps, 6))
+    for step in range(steps):
+        for _ in range(factor):
+            fluid.step(cuts)
+            loads[step] += fluid.take_wall_load()[0]
+    loads[:, :3] /= factor**3
+    loads[:, 3:] /= factor**4
+    return loads
+
+
+@dataclass(frozen=True)
+class LevelsPlate:
+    """The held plate of the seed's checks on nested levels (docs/studies/refinement.md §4):
+    ``2 half`` template units square at ``cells`` level-0 cells a unit (6 × 6 cells)
+    broadside to a stream of ``speed`` along +z, on ``grid``³ with a finer level over
+    ``level_cells``³ of its nodes (the plate's ball of 4.2 cells plus the 2-cell margin
+    inside the block's 7); Cd over the second half of ``steps``."""
+
+    half: float = 1.0
+    cells: float = 3.0
+    grid: int = 20
+    level_cells: int = 14
+    speed: float = 0.02
+    steps: int = 300
+
+    def drag(self, tau: float, **kw: Any) -> tuple[float, np.ndarray]:
+        """Cd and the (6,) mean load (level-0 lattice units) over the second half of the
+        run; ``kw`` as for :func:`held_body_loads` (``levels``, ``level_cells`` or
+        ``factor``)."""
+        plate = flat_plate(self.half, self.half)
+        stream = (0.0, 0.0, self.speed)
+        loads = held_body_loads(plate, self.cells, self.grid, stream, self.steps, tau, **kw)
+        late = loads[self.steps // 2 :].mean(axis=0)
+        area = (2 * self.half * self.cells) ** 2
+        return float(late[2] / (0.5 * self.speed**2 * area)), late
+
+
+@dataclass(frozen=True)
+class LevelsFlight:
+    """The free flight of those checks: the built-in library's ``species`` at
+    ``cells_per_unit`` cells a template unit (the single wing's ball is then 4.85 level-0
+    cells about its centre of mass) released from rest at ``euler``, ``steps`` level-0
+    steps (40 ms), on ``grid``³ with a finer level over ``level_cells``³ nodes."""
+
+    species: str = "single_wing"
+    grid: int = 20
+    level_cells: int = 14
+    cells_per_unit: float = 1.5
+    seed_mass: float = 5e-5
+    steps: int = 400
+    euler: tuple[float, float, float] = (0.3, 0.2, 0.1)
+
+    def specs(self) -> dict[str, Any]:
+        """The flight at 2 levels (``nested``), on the uniform lattice of the finer spacing
+        (``uniform_fine``: ``SimulationSpec.refined(2)``, one level) and on the uniform
+        level-0 lattice (``uniform_coarse``); each records at the same times."""
+        from shared.schemas import SimulationSpec
+
+        base = SimulationSpec(
+            grid=self.grid,
+            steps=self.steps,
+            record_every=self.steps // 8,
+            cells_per_unit=self.cells_per_unit,
+            seed_mass=self.seed_mass,
+        )
+        return {
+            "nested": base.model_copy(update={"levels": 2, "level_cells": self.level_cells}),
+            "uniform_fine": base.refined(2),
+            "uniform_coarse": base,
+        }
+
+    def seed(self) -> tuple[TriangleMesh, np.ndarray]:
+        """The mesh and nut (template units) of the species in the built-in library."""
+        from shared.shapes.library import load_library
+        from shared.shapes.seed import shoot_seed
+        from shared.shapes.weights import parse_weights
+
+        seed = shoot_seed(load_library("builtin", []), parse_weights(f"{self.species}=1"))
+        return seed.mesh, seed.nut
+
+
+LEVELS_PLATE = LevelsPlate()
+LEVELS_FLIGHT = LevelsFlight()

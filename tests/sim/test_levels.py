@@ -112,16 +112,6 @@ def test_a_level_relaxing_at_tau_1_is_refused() -> None:
         _nested(16, 0.75)  # τ = 0.75 on level 0 is τ = 1 on level 1
 
 
-def test_flights_on_nested_levels_are_refused_until_the_seed_is_wired() -> None:
-    from shared.schemas import InitialCondition, SimulationSpec
-    from shared.sim.simulator import simulate
-    from shared.sim.testing import flat_plate
-
-    spec = SimulationSpec(grid=16, steps=2, record_every=1, levels=2)
-    with pytest.raises(ConfigurationError, match="nested levels are not wired"):
-        simulate(flat_plate(1.0, 1.0), np.zeros(3), InitialCondition(), spec)
-
-
 # -- the coupled air ----------------------------------------------------------------------
 def test_mass_is_conserved_across_the_interface() -> None:
     """A vortex carried by a stream through a periodic 12³ box with a level of 12³ nodes

@@ -22,9 +22,19 @@ One step of a level, from its time t to t + 1 (level 0's step is the fluid's ste
    difference spread over those nodes), so that the composite lattice conserves both.
 
 The stream of a finer level leaves its ghost rows alone, so its nodes next to the ghosts
-pull what step 2 put there. Walls, the momentum exchange and the positivity limiter belong
-to the finest level; walls are not wired to it yet, so a nested fluid steps without cut
-cells.
+pull what step 2 put there.
+
+The seed lives on the finest level alone: its cut cells are found on that level's nodes
+(:attr:`NestedNativeFluid.wall_edge`, the vertices in its cells, placed by its parameter
+block, whose centre and ω·δt are in its units), the wall rule redoes them after each of
+its streams as on one level, and the positivity limiter acts there only. The size rule
+(``shared.sim.checks.check_fit``) keeps every cut cell and the nodes it pulls from off the
+finest level's ghosts, so no wall meets the interface. The momentum exchange of the
+finest level's 2ᴸ⁻¹ steps within one level-0 step is summed and turned into level-0
+units: momentum scales as δx⁴/δt, a factor 8 a level, and angular momentum (the torque's
+arm in the finer cells) as δx⁵/δt, 16 a level, so :meth:`take_wall_load` returns the mean
+force and torque over the level-0 step in level-0 lattice units, and the body is advanced
+once a level-0 step as on one level (docs/studies/refinement.md §4).
 """
 
 from __future__ import annotations
@@ -68,6 +78,18 @@ class _Level:
 
     def stream(self) -> None:
         self.args.stream(self._bound[self.current])
+
+    def walls(self, cuts: Any, load: np.ndarray) -> None:
+        """Redo the cut cells of the stream just run by the wall rule; their load into
+        ``load`` (this level's lattice units)."""
+        self.args.walls(
+            self._bound[self.current],
+            cuts.n_slots,
+            cuts.slot_cell,
+            cuts.slot_mask,
+            cuts.slot_q,
+            load,
+        )
 
     def swap(self) -> None:
         self.current = 1 - self.current
@@ -139,6 +161,9 @@ class NestedNativeFluid(Fluid):
         self._unshifts = [np.zeros((self.batch, 3), np.float32) for _ in self._couplings]
         self.params = self._host_params
         self.wall_load = np.zeros((self.batch, 6), np.float64)
+        self._fine_load = np.zeros((self.batch, 6), np.float64)
+        """The finest level's momentum exchange over the current level-0 step, its units."""
+        self._cuts: Any = None
         self._health = np.zeros((self.batch, 4), np.float64)
         self.set_params(self._host_params)
         self.fill_uniform()
@@ -164,17 +189,40 @@ class NestedNativeFluid(Fluid):
             m32v[1:4] = (lv.params[:, 3:6] + shift).T[:, :, None]
             m16[:] = 0
 
+    # -- the seed on the finest level ---------------------------------------------------
+    @property
+    def wall_edge(self) -> int:
+        return self.nesting.edges[-1]
+
+    @property
+    def wall_scale(self) -> int:
+        return self.nesting.finest_scale
+
+    @property
+    def wall_params(self) -> np.ndarray:
+        return self._levels[-1].params
+
     def _step(self, cuts: Any) -> None:
-        if cuts is not None and cuts.n_slots:
+        if cuts is not None and cuts.n != self.wall_edge:
             raise ConfigurationError(
-                "cut cells on nested levels are not wired yet: a nested fluid steps the air alone"
+                f"cut cells of a {cuts.n}³ lattice on a nested fluid: they belong to its "
+                f"finest level, {self.wall_edge}³ (make them with n = fluid.wall_edge)"
             )
+        self._cuts = cuts if cuts is not None and cuts.n_slots else None
         self._advance(0)
+        if self._cuts is not None:
+            # momentum ∝ δx⁴/δt: 8 a level; angular momentum ∝ δx⁵/δt: 16 a level
+            f = self.nesting.finest_scale
+            self.wall_load[:, :3] += self._fine_load[:, :3] / f**3
+            self.wall_load[:, 3:] += self._fine_load[:, 3:] / f**4
+            self._fine_load[...] = 0.0
 
     def _advance(self, level: int) -> None:
         """One step of ``level`` and, inside it, two of each finer level (module docstring)."""
         lv = self._levels[level]
         lv.stream()
+        if level == self.levels - 1 and self._cuts is not None:
+            lv.walls(self._cuts, self._fine_load)
         if level + 1 < self.levels:
             coupling, child = self._couplings[level], self._levels[level + 1]
             ratio = self.plan.ratios[level]
@@ -206,6 +254,8 @@ class NestedNativeFluid(Fluid):
         lv.swap()
 
     def take_wall_load(self) -> np.ndarray:
+        """(B, 6) the mean force and torque of the finest level's walls over the level-0
+        steps since the last call, summed over those steps, in level-0 lattice units."""
         load = self.wall_load.copy()
         self.wall_load[...] = 0.0
         return load
@@ -245,6 +295,14 @@ class NestedNativeFluid(Fluid):
                 self._shifts[i],
                 every=True,
             )
+
+    def calm(self, b: int) -> None:
+        """Simulation ``b`` at rest on every level (its parameter block is still air then, so
+        no level's v* is shifted); the others stay as they are."""
+        for level in range(self.levels):
+            rho, v, p = self.level_state(level)
+            rho[b], v[b], p[b] = 1.0, 0.0, 0.0
+            self.set_level_state(level, rho, v, p)
 
     # -- every level's state (tests, output) ----------------------------------------------
     def level_state(self, level: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

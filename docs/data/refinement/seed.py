@@ -1,0 +1,88 @@
+"""The seed on the finest of nested levels (docs/studies/refinement.md §4), on the native
+kernels: a held plate's drag and a free flight of the built-in library's single wing at 2
+levels, each against the uniform lattice of the finest spacing and the uniform level-0
+lattice. One JSON object with a section each:
+
+    PYTHONPATH=. .venv/bin/python docs/data/refinement/seed.py > docs/data/refinement/seed.json
+
+The cases are ``LEVELS_PLATE`` and ``LEVELS_FLIGHT`` of :mod:`shared.sim.testing`, those of
+``tests/sim/test_levels_seed.py``. Lattice units: 0.02 = 1 m/s at the defaults; τ = 0.50018
+is the flight's (air at dx 5 mm, dt 0.1 ms). Timings depend on the machine and its load
+(recorded).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import time
+from typing import Any
+
+import numpy as np
+
+from shared.schemas import InitialCondition
+from shared.sim.simulator import RunOptions, simulate
+from shared.sim.testing import LEVELS_FLIGHT, LEVELS_PLATE
+
+FLIGHT_TAU = 0.50018
+
+
+def plate_drag() -> dict[str, Any]:
+    runs: dict[str, dict[str, Any]] = {
+        "nested": {"levels": 2, "level_cells": LEVELS_PLATE.level_cells},
+        "uniform_fine": {"factor": 2},
+        "uniform_coarse": {},
+    }
+    out: dict[str, Any] = {"case": dataclasses.asdict(LEVELS_PLATE)}
+    for name, kw in runs.items():
+        start = time.perf_counter()
+        cd, late = LEVELS_PLATE.drag(FLIGHT_TAU, **kw)
+        out[name] = {
+            "cd": cd,
+            "lateral_over_drag": float(np.abs(late[:2]).max() / late[2]),
+            "torque_over_drag": float(np.abs(late[3:]).max() / late[2]),
+            "seconds": time.perf_counter() - start,
+        }
+    out["nested_over_fine"] = out["nested"]["cd"] / out["uniform_fine"]["cd"]
+    out["coarse_over_fine"] = out["uniform_coarse"]["cd"] / out["uniform_fine"]["cd"]
+    return out
+
+
+def free_flight() -> dict[str, Any]:
+    mesh, nut = LEVELS_FLIGHT.seed()
+    initial = InitialCondition(euler=LEVELS_FLIGHT.euler)
+    out: dict[str, Any] = {"case": dataclasses.asdict(LEVELS_FLIGHT)}
+    for name, spec in LEVELS_FLIGHT.specs().items():
+        start = time.perf_counter()
+        traj = simulate(mesh, nut, initial, spec, options=RunOptions(kernels="native"))
+        out[name] = {
+            "t_s": traj.t.tolist(),
+            "z_m": traj.position[:, 2].tolist(),
+            "vz_m_s": traj.velocity[:, 2].tolist(),
+            "final_position_m": traj.position[-1].tolist(),
+            "final_omega_rad_s": traj.angular_velocity[-1].tolist(),
+            "max_mach": traj.diagnostics["max_mach"],
+            "seconds": time.perf_counter() - start,
+        }
+    t = out["uniform_fine"]["t_s"][-1]
+    out["free_fall_drop_m"] = 0.5 * 9.8 * t**2
+    fine = -out["uniform_fine"]["z_m"][-1]
+    out["nested_drop_over_fine"] = -out["nested"]["z_m"][-1] / fine
+    out["coarse_drop_over_fine"] = -out["uniform_coarse"]["z_m"][-1] / fine
+    out["free_fall_over_fine"] = out["free_fall_drop_m"] / fine
+    return out
+
+
+def main() -> None:
+    result = {
+        "cpu_count": os.cpu_count(),
+        "load_average": os.getloadavg()[0],
+        "plate": plate_drag(),
+        "flight": free_flight(),
+    }
+    print(json.dumps(result, indent=1))
+
+
+if __name__ == "__main__":
+    main()

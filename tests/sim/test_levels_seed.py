@@ -1,0 +1,181 @@
+"""The seed on the finest of nested levels (docs/studies/refinement.md §4), native kernels:
+the held plate's drag and a free flight against the uniform lattice of the finest
+spacing, the size rule, and what is refused. The cases are those of
+``docs/data/refinement/seed.py`` (``shared.sim.testing``), whose JSON holds the numbers quoted here."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from shared.errors import ConfigurationError, InfeasibleDesign
+from shared.schemas import InitialCondition, SimulationSpec
+from shared.shapes.mesh_io import save_mesh
+from shared.sim.checks import FIT_MARGIN_CELLS, check_fit
+from shared.sim.masses import mass_model
+from shared.sim.simulator import RunOptions, simulate
+from shared.sim.testing import LEVELS_FLIGHT, LEVELS_PLATE, flat_disk, flat_plate
+
+pytestmark = pytest.mark.usefixtures("native")
+
+FLIGHT_TAU = 0.50018
+"""τ of the flights' air (dx 5 mm, dt 0.1 ms)."""
+
+
+@pytest.fixture(scope="module")
+def native() -> None:
+    from shared.sim.backends import BACKENDS
+
+    reason = BACKENDS["native"]().why_not("cpu")
+    if reason is not None:
+        pytest.skip(reason)
+
+
+# -- the held plate ---------------------------------------------------------------------
+@pytest.mark.slow
+def test_a_held_plate_at_two_levels_drags_as_on_the_uniform_fine_lattice() -> None:
+    """The plate of 6 × 6 level-0 cells broadside to a stream of 0.02 on 20³, its walls on a
+    finer level over 14³ nodes: Cd within 1 % of the uniform lattice of the finer spacing
+    (40³, two steps a step). Measured: 1.0043 of it; the uniform 20³ lattice gives 1.021
+    (seed.json), so the 1 % holds the walls to the finer level's resolution, and a force
+    taken in the finer level's units (a factor 8 off) or a torque's arm in the wrong cells
+    fails it by far."""
+    nested, _ = LEVELS_PLATE.drag(FLIGHT_TAU, levels=2, level_cells=LEVELS_PLATE.level_cells)
+    fine, _ = LEVELS_PLATE.drag(FLIGHT_TAU, factor=2)
+    assert nested / fine == pytest.approx(1.0, abs=0.01), (nested, fine)
+
+
+# -- a free flight ----------------------------------------------------------------------
+def _flight(name: str) -> Any:
+    mesh, nut = LEVELS_FLIGHT.seed()
+    spec = LEVELS_FLIGHT.specs()[name]
+    initial = InitialCondition(euler=LEVELS_FLIGHT.euler)
+    return simulate(mesh, nut, initial, spec, options=RunOptions(kernels="native"))
+
+
+@pytest.mark.slow
+def test_the_built_in_wing_falls_at_two_levels_as_on_the_uniform_fine_lattice() -> None:
+    """The built-in single wing (1.5 cells a unit, 5·10⁻⁵ kg) released from rest on 20³ with
+    a finer level over 14³ nodes, 400 level-0 steps (40 ms): it falls, without diverging
+    (simulate raises), and its drop is within 1 % of the same flight at one level on the
+    uniform lattice of the finer spacing (39³, 800 steps). Measured 1.0014 of it; the
+    uniform 20³ lattice drops 0.952 of it and free fall 1.198 (seed.json), both outside."""
+    nested, fine = _flight("nested"), _flight("uniform_fine")
+    assert np.array_equal(nested.t, fine.t)
+    z, vz = nested.position[:, 2], nested.velocity[:, 2]
+    assert np.all(np.diff(z) < 0) and vz[-1] < 0  # it falls, and keeps falling
+    drop, fine_drop = -z[-1], -fine.position[-1, 2]
+    assert drop / fine_drop == pytest.approx(1.0, abs=0.01), (drop, fine_drop)
+    assert vz[-1] / fine.velocity[-1, 2] == pytest.approx(1.0, abs=0.01)
+    assert drop < 0.95 * 0.5 * 9.8 * nested.t[-1] ** 2  # the air holds it back
+    assert np.abs(nested.position[-1, :2]).max() < 0.1 * drop
+
+
+# -- the size rule and the refusals -------------------------------------------------------
+def _wing_radius_cells(spec: SimulationSpec) -> float:
+    mesh, nut = LEVELS_FLIGHT.seed()
+    return float(mass_model(mesh, nut, spec).radius / spec.dx)
+
+
+def test_a_seed_too_big_for_the_finest_level_is_refused_with_the_numbers() -> None:
+    """The flight's wing reaches 4.85 level-0 cells from its centre of mass: a finer block
+    of 14 cells (7 to its faces, 5 with the margin) holds it, one of 12 (6, 4) does not,
+    and the refusal names both sizes and the level_cells that would do."""
+    spec = SimulationSpec(
+        grid=20, cells_per_unit=LEVELS_FLIGHT.cells_per_unit, levels=2, level_cells=14
+    )
+    radius = _wing_radius_cells(spec)
+    assert 6 - FIT_MARGIN_CELLS < radius <= 7 - FIT_MARGIN_CELLS
+    check_fit(radius * spec.dx, spec)  # fits
+    small = spec.model_copy(update={"level_cells": 12})
+    with pytest.raises(InfeasibleDesign) as refused:
+        check_fit(radius * spec.dx, small)
+    text = str(refused.value)
+    assert refused.value.reason == "size"
+    assert f"reaches {radius:.1f} cells" in text and "finest of 2 levels" in text
+    assert "block of 12 cells" in text and "leaves 4.0" in text
+    assert "level_cells of at least 14" in text
+    mesh, nut = LEVELS_FLIGHT.seed()
+    with pytest.raises(InfeasibleDesign, match="finest of 2 levels"):
+        simulate(mesh, nut, InitialCondition(), small.model_copy(update={"steps": 1}))
+
+
+def test_the_finest_level_keeps_the_cut_cells_off_its_ghosts_at_any_orientation() -> None:
+    """The grid travels with the centre of mass and the block is centred on it, so the size
+    rule at launch holds for the whole flight: at any orientation every cut cell of the
+    wing that just fits, and every node it pulls from, is one of the finest level's own."""
+    from scipy.spatial.transform import Rotation
+
+    from shared.sim.backends import make_cut_cells, make_fluid
+    from shared.sim.cutcells import Surface
+    from shared.sim.fluid import PARAMS_WIDTH
+
+    spec = SimulationSpec(
+        grid=20, cells_per_unit=LEVELS_FLIGHT.cells_per_unit, levels=2, level_cells=14
+    )
+    mesh, nut = LEVELS_FLIGHT.seed()
+    model = mass_model(mesh, nut, spec)
+    fluid = make_fluid(20, 1, kernels="native", tau=FLIGHT_TAU, levels=2, level_cells=14)
+    params = np.zeros((1, PARAMS_WIDTH), np.float32)
+    params[0, 9:12] = 9.5
+    fluid.set_params(params)
+    verts = model.vertices * (fluid.wall_scale / spec.dx)
+    surface = Surface(verts, mesh.faces, np.zeros(len(verts)), np.zeros(mesh.n_faces))
+    cuts = make_cut_cells(fluid.wall_edge, 1, surface, np.array([400.0]), kernels="native")
+    m = fluid.wall_edge
+    for rot in Rotation.random(24, random_state=3).as_matrix():
+        cuts.update(rot[None], fluid.wall_params)
+        cells = cuts.slot_cell[: cuts.n_slots, 1:]
+        assert cuts.n_slots > 0
+        assert cells.min() >= 2 and cells.max() <= m - 3  # pulls reach 1 … m − 2
+
+
+def test_cut_cells_of_the_grid_are_refused_by_a_nested_fluid() -> None:
+    from shared.sim.backends import make_cut_cells, make_fluid
+    from shared.sim.cutcells import Surface
+
+    fluid = make_fluid(16, 1, kernels="native", tau=FLIGHT_TAU, levels=2)
+    plate = flat_plate(1.0, 1.0)
+    surface = Surface(plate.vertices, plate.faces, np.zeros(len(plate.vertices)), np.zeros(128))
+    cuts = make_cut_cells(16, 1, surface, np.array([4.0]), kernels="native")
+    with pytest.raises(ConfigurationError, match="belong to its finest level, 18³"):
+        fluid.step(cuts)
+
+
+def test_flights_on_nested_levels_are_refused_on_the_taichi_kernels(taichi_cpu: str) -> None:
+    spec = SimulationSpec(grid=16, steps=2, record_every=1, levels=2)
+    with pytest.raises(ConfigurationError, match="nested levels run on the native kernels"):
+        simulate(
+            flat_plate(0.5, 0.5),
+            np.zeros(3),
+            InitialCondition(),
+            spec,
+            options=RunOptions(kernels="taichi"),
+        )
+
+
+def test_simulate_takes_levels_and_refuses_fewer_than_one(tmp_path: Path) -> None:
+    from cli import _assemble
+    from cli.apps import app
+
+    _assemble()
+    runner = CliRunner()
+    mesh = tmp_path / "disk.ply"
+    save_mesh(flat_disk(0.8), mesh)  # 2.4 cells: inside 20³'s default block of 10 (room 3)
+    out = tmp_path / "t.npz"
+    common = ["simulate", "--mesh", str(mesh), "--grid", "20", "--steps", "4", "--out", str(out)]
+    flown = runner.invoke(app, [*common, "--levels", "2", "--kernels", "native", "--json"])
+    assert flown.exit_code == 0, flown.output
+    payload = json.loads(flown.stdout)
+    assert payload["levels"] == 2 and payload["level_cells"] == 10 and payload["steps"] == 4
+    assert payload["final_position"][2] < 0
+    for bad in ("0", "-1"):
+        refused = runner.invoke(app, [*common, "--levels", bad])
+        assert refused.exit_code == 2 and "levels" in refused.stderr, refused.output
+    small = runner.invoke(app, [*common, "--levels", "2", "--level-cells", "8"])
+    assert small.exit_code == 2 and "finest of 2 levels" in small.stderr, small.output
