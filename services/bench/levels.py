@@ -1,7 +1,7 @@
 """``samara bench lbm --levels N``: the air alone on nested lattice levels, timed against the
-uniform lattice of the finest spacing (docs/studies/refinement.md). Flights on nested
-levels are not wired yet, so there is no seed: the step is the fluid's (every level's
-stream–collide and the coupling between them)."""
+uniform lattice of the finest spacing (docs/studies/refinement.md). There is no seed: the
+step is the fluid's (every level's stream–collide and the coupling between them), what
+the levels cost before any cut cell."""
 
 from __future__ import annotations
 

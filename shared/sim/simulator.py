@@ -1,10 +1,11 @@
 """The coupled flight simulation: air on a translating grid, the seed's cut cells, 6-DoF.
 
-Per step (docs/architecture.md §1, paper Sec. 6): rebuild the cut links for the seed's current
-orientation (on the finest of nested levels, docs/studies/refinement.md §4); stream–collide the air with the frame's body force −ρa and the far field at
-−v_seed; turn the momentum exchange into force and torque; advance the rigid body (the
-linear acceleration goes to the air next step as the frame's inertial force, the rotation
-is resolved on the grid). The seed's centre of mass stays at the grid centre.
+Per step (docs/architecture.md §1, paper Sec. 6): rebuild the cut links for the seed's
+current orientation (on the finest of nested levels, docs/studies/refinement.md §3);
+stream–collide the air with the frame's body force −ρa and the far field at −v_seed; turn
+the momentum exchange into force and torque; advance the rigid body (the linear
+acceleration goes to the air next step as the frame's inertial force, the rotation is
+resolved on the grid). The seed's centre of mass stays at the grid centre.
 """
 
 from __future__ import annotations

@@ -163,7 +163,7 @@ def held_body_loads(
 
 @dataclass(frozen=True)
 class LevelsPlate:
-    """The held plate of the seed's checks on nested levels (docs/studies/refinement.md §4):
+    """The held plate of the seed's checks on nested levels (docs/studies/refinement.md §3):
     ``2 half`` template units square at ``cells`` level-0 cells a unit (6 × 6 cells)
     broadside to a stream of ``speed`` along +z, on ``grid``³ with a finer level over
     ``level_cells``³ of its nodes (the plate's ball of 4.2 cells plus the 2-cell margin
@@ -175,12 +175,16 @@ class LevelsPlate:
     level_cells: int = 14
     speed: float = 0.02
     steps: int = 300
+    offset: float = 0.0
+    """Template units along x from the plate's centre to the centre of mass's place: the
+    drag then has an arm about it, and the torque about y is −offset · cells × the drag."""
 
     def drag(self, tau: float, **kw: Any) -> tuple[float, np.ndarray]:
         """Cd and the (6,) mean load (level-0 lattice units) over the second half of the
         run; ``kw`` as for :func:`held_body_loads` (``levels``, ``level_cells`` or
         ``factor``)."""
-        plate = flat_plate(self.half, self.half)
+        square = flat_plate(self.half, self.half)
+        plate = TriangleMesh(square.vertices + np.array([self.offset, 0.0, 0.0]), square.faces)
         stream = (0.0, 0.0, self.speed)
         loads = held_body_loads(plate, self.cells, self.grid, stream, self.steps, tau, **kw)
         late = loads[self.steps // 2 :].mean(axis=0)
@@ -233,4 +237,7 @@ class LevelsFlight:
 
 
 LEVELS_PLATE = LevelsPlate()
+LEVELS_SMALL_PLATE = LevelsPlate(half=2.0 / 3.0, steps=200, offset=0.5)
+"""4 × 4 level-0 cells, 1.5 cells off the centre of mass (its ball 4.0 cells): too small
+for level 0 to resolve, and its arm checks the torque's units."""
 LEVELS_FLIGHT = LevelsFlight()

@@ -1,4 +1,4 @@
-"""The seed on the finest of nested levels (docs/studies/refinement.md §4), native kernels:
+"""The seed on the finest of nested levels (docs/studies/refinement.md §3), native kernels:
 the held plate's drag and a free flight against the uniform lattice of the finest
 spacing, the size rule, and what is refused. The cases are those of
 ``docs/data/refinement/seed.py`` (``shared.sim.testing``), whose JSON holds the numbers quoted here."""
@@ -19,7 +19,7 @@ from shared.shapes.mesh_io import save_mesh
 from shared.sim.checks import FIT_MARGIN_CELLS, check_fit
 from shared.sim.masses import mass_model
 from shared.sim.simulator import RunOptions, simulate
-from shared.sim.testing import LEVELS_FLIGHT, LEVELS_PLATE, flat_disk, flat_plate
+from shared.sim.testing import LEVELS_FLIGHT, LEVELS_SMALL_PLATE, flat_disk, flat_plate
 
 pytestmark = pytest.mark.usefixtures("native")
 
@@ -37,17 +37,22 @@ def native() -> None:
 
 
 # -- the held plate ---------------------------------------------------------------------
-@pytest.mark.slow
 def test_a_held_plate_at_two_levels_drags_as_on_the_uniform_fine_lattice() -> None:
-    """The plate of 6 × 6 level-0 cells broadside to a stream of 0.02 on 20³, its walls on a
-    finer level over 14³ nodes: Cd within 1 % of the uniform lattice of the finer spacing
-    (40³, two steps a step). Measured: 1.0043 of it; the uniform 20³ lattice gives 1.021
-    (seed.json), so the 1 % holds the walls to the finer level's resolution, and a force
-    taken in the finer level's units (a factor 8 off) or a torque's arm in the wrong cells
-    fails it by far."""
-    nested, _ = LEVELS_PLATE.drag(FLIGHT_TAU, levels=2, level_cells=LEVELS_PLATE.level_cells)
-    fine, _ = LEVELS_PLATE.drag(FLIGHT_TAU, factor=2)
+    """A plate of 4 × 4 level-0 cells, 1.5 cells off the centre of mass, broadside to a
+    stream of 0.02 on 20³, its walls on a finer level over 14³ nodes: Cd within 1 % of the
+    uniform lattice of the finer spacing (40³, two steps a step), and the drag's arm about
+    the centre of mass (the torque about y over the drag) within 1 % of the 1.5 cells.
+    Measured (seed.json): Cd 1.0034 of the uniform fine lattice's, the arm 1.5005 on both;
+    the uniform 20³ lattice, too coarse for the plate, gives 1.54 of the drag. A force left
+    in the finer level's units (8 times too large) or a torque's arm in its cells (twice
+    too long) fails by far."""
+    plate = LEVELS_SMALL_PLATE
+    nested, load = plate.drag(FLIGHT_TAU, levels=2, level_cells=plate.level_cells)
+    fine, _ = plate.drag(FLIGHT_TAU, factor=2)
     assert nested / fine == pytest.approx(1.0, abs=0.01), (nested, fine)
+    arm = -load[4] / load[2]
+    assert arm == pytest.approx(plate.offset * plate.cells, rel=0.01)
+    assert np.abs(load[[0, 1, 3, 5]]).max() < 1e-3 * load[2]  # mirror-symmetric in y
 
 
 # -- a free flight ----------------------------------------------------------------------

@@ -1,14 +1,15 @@
-"""The seed on the finest of nested levels (docs/studies/refinement.md §4), on the native
-kernels: a held plate's drag and a free flight of the built-in library's single wing at 2
-levels, each against the uniform lattice of the finest spacing and the uniform level-0
-lattice. One JSON object with a section each:
+"""The seed on the finest of nested levels (docs/studies/refinement.md §3), on the native
+kernels: two held plates' drag (one off the centre of mass, for the torque's arm) and a
+free flight of the built-in library's single wing at 2 levels, each against the uniform
+lattice of the finest spacing and the uniform level-0 lattice. One JSON object with a
+section each:
 
     PYTHONPATH=. .venv/bin/python docs/data/refinement/seed.py > docs/data/refinement/seed.json
 
-The cases are ``LEVELS_PLATE`` and ``LEVELS_FLIGHT`` of :mod:`shared.sim.testing`, those of
-``tests/sim/test_levels_seed.py``. Lattice units: 0.02 = 1 m/s at the defaults; τ = 0.50018
-is the flight's (air at dx 5 mm, dt 0.1 ms). Timings depend on the machine and its load
-(recorded).
+The cases are ``LEVELS_PLATE``, ``LEVELS_SMALL_PLATE`` and ``LEVELS_FLIGHT`` of
+:mod:`shared.sim.testing`, those of ``tests/sim/test_levels_seed.py``. Lattice units: 0.02
+= 1 m/s at the defaults; τ = 0.50018 is the flight's (air at dx 5 mm, dt 0.1 ms). Timings
+depend on the machine and its load (recorded).
 """
 
 from __future__ import annotations
@@ -23,25 +24,26 @@ import numpy as np
 
 from shared.schemas import InitialCondition
 from shared.sim.simulator import RunOptions, simulate
-from shared.sim.testing import LEVELS_FLIGHT, LEVELS_PLATE
+from shared.sim.testing import LEVELS_FLIGHT, LEVELS_PLATE, LEVELS_SMALL_PLATE, LevelsPlate
 
 FLIGHT_TAU = 0.50018
 
 
-def plate_drag() -> dict[str, Any]:
+def plate_drag(plate: LevelsPlate) -> dict[str, Any]:
     runs: dict[str, dict[str, Any]] = {
-        "nested": {"levels": 2, "level_cells": LEVELS_PLATE.level_cells},
+        "nested": {"levels": 2, "level_cells": plate.level_cells},
         "uniform_fine": {"factor": 2},
         "uniform_coarse": {},
     }
-    out: dict[str, Any] = {"case": dataclasses.asdict(LEVELS_PLATE)}
+    out: dict[str, Any] = {"case": dataclasses.asdict(plate)}
     for name, kw in runs.items():
         start = time.perf_counter()
-        cd, late = LEVELS_PLATE.drag(FLIGHT_TAU, **kw)
+        cd, late = plate.drag(FLIGHT_TAU, **kw)
         out[name] = {
             "cd": cd,
+            "load": late.tolist(),
+            "arm_cells": float(-late[4] / late[2]),
             "lateral_over_drag": float(np.abs(late[:2]).max() / late[2]),
-            "torque_over_drag": float(np.abs(late[3:]).max() / late[2]),
             "seconds": time.perf_counter() - start,
         }
     out["nested_over_fine"] = out["nested"]["cd"] / out["uniform_fine"]["cd"]
@@ -78,7 +80,8 @@ def main() -> None:
     result = {
         "cpu_count": os.cpu_count(),
         "load_average": os.getloadavg()[0],
-        "plate": plate_drag(),
+        "plate": plate_drag(LEVELS_PLATE),
+        "small_plate": plate_drag(LEVELS_SMALL_PLATE),
         "flight": free_flight(),
     }
     print(json.dumps(result, indent=1))

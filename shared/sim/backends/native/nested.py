@@ -34,7 +34,7 @@ finest level's 2ᴸ⁻¹ steps within one level-0 step is summed and turned into
 units: momentum scales as δx⁴/δt, a factor 8 a level, and angular momentum (the torque's
 arm in the finer cells) as δx⁵/δt, 16 a level, so :meth:`take_wall_load` returns the mean
 force and torque over the level-0 step in level-0 lattice units, and the body is advanced
-once a level-0 step as on one level (docs/studies/refinement.md §4).
+once a level-0 step as on one level (docs/studies/refinement.md §3).
 """
 
 from __future__ import annotations
