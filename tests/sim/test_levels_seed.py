@@ -184,3 +184,46 @@ def test_simulate_takes_levels_and_refuses_fewer_than_one(tmp_path: Path) -> Non
         assert refused.exit_code == 2 and "levels" in refused.stderr, refused.output
     small = runner.invoke(app, [*common, "--levels", "2", "--level-cells", "8"])
     assert small.exit_code == 2 and "finest of 2 levels" in small.stderr, small.output
+
+
+def test_a_nested_flight_writes_level_0_flow_with_the_finest_cut_cells_on_the_grid() -> None:
+    """The flow output of a nested flight is level 0's, and its blocked cells are the
+    grid's cells holding a cut cell of the finest level: the same cells, within a node, as
+    the seed's own cut cells on a one-level grid."""
+    blocked: dict[int, np.ndarray] = {}
+    disk = flat_disk(0.8)
+    for levels in (1, 2):
+
+        def on_flow(step: int, rho: np.ndarray, vel: np.ndarray, mask: np.ndarray) -> None:
+            assert rho.shape == vel.shape[:3] == mask.shape == (20, 20, 20)
+            blocked[levels] = mask  # noqa: B023  (called within this iteration)
+
+        spec = SimulationSpec(grid=20, steps=2, record_every=1, levels=levels)
+        options = RunOptions(kernels="native", flow_every=2, on_flow=on_flow)
+        simulate(disk, np.zeros(3), InitialCondition(), spec, options=options)
+    one, two = (np.argwhere(blocked[levels]) for levels in (1, 2))
+    assert len(one) and len(two)
+    assert np.abs(two - 9.5).max() <= 4  # the disk's 2.4 cells about the centre, and a node
+    assert set(map(tuple, one)) <= set(map(tuple, two))
+
+
+def test_calming_one_simulation_of_a_nested_batch_leaves_the_other() -> None:
+    """A stopped simulation's air is calmed on every level; the others' levels stay as they
+    were (starting them again from level 0 would lose what the finer levels resolve)."""
+    from shared.sim.backends import make_fluid
+    from shared.sim.testing import taylor_green
+
+    fluid = make_fluid(12, 2, kernels="native", tau=0.56, levels=2, periodic=True)
+    for level in range(2):
+        u = taylor_green(np.asarray(fluid.nesting.coordinates(level)), 12, 0.02)
+        fluid.set_level_state(level, np.ones((2, *u.shape[:-1])), np.stack([u, u]))
+    for _ in range(3):
+        fluid.step()
+    before = [fluid.level_state(level) for level in range(2)]
+    fluid.calm(0)
+    for level in range(2):
+        rho, v, p = fluid.level_state(level)
+        assert np.all(rho[0] == 1.0) and np.all(v[0] == 0.0) and np.all(p[0] == 0.0)
+        for now, was in zip((rho, v, p), before[level], strict=True):
+            assert np.array_equal(now[1], was[1])
+        assert np.abs(before[level][1][0]).max() > 1e-3  # there was flow to calm
