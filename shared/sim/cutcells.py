@@ -62,8 +62,9 @@ class CutCells(ABC):
     on overflow); ``threads``: CPU threads where the implementation takes them (None: all
     cores).
 
-    Call order: construct, then ``update(rotations, fluid.params)`` once per step before
-    ``fluid.step(cuts)``. ``n_links``, ``n_slots``, :meth:`links` and :meth:`blocked_mask`
+    Call order: construct on the fluid's wall level (``n = fluid.wall_edge``, the vertices
+    in its cells: ``fluid.wall_scale`` a level-0 cell), then
+    ``update(rotations, fluid.wall_params)`` once per step before ``fluid.step(cuts)``. ``n_links``, ``n_slots``, :meth:`links` and :meth:`blocked_mask`
     describe the last update. Invariants: a cut link blocks both of its ends; a cell holds
     one slot however many of its links are cut, with the smallest q per direction; an
     update never leaves a slot of the previous one behind.

@@ -240,4 +240,8 @@ LEVELS_PLATE = LevelsPlate()
 LEVELS_SMALL_PLATE = LevelsPlate(half=2.0 / 3.0, steps=200, offset=0.5)
 """4 × 4 level-0 cells, 1.5 cells off the centre of mass (its ball 4.0 cells): too small
 for level 0 to resolve, and its arm checks the torque's units."""
+LEVELS_TINY_PLATE = LevelsPlate(half=1.0 / 3.0, grid=22, level_cells=16, steps=200, offset=0.5)
+"""2 × 2 level-0 cells, 1.5 cells off the centre of mass (its ball 2.7 cells), for 3
+levels: inside the finest block of 16 cells of level 1 (4 level-0 cells to its faces, 3
+with the margin)."""
 LEVELS_FLIGHT = LevelsFlight()

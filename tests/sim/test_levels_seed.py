@@ -19,7 +19,13 @@ from shared.shapes.mesh_io import save_mesh
 from shared.sim.checks import FIT_MARGIN_CELLS, check_fit
 from shared.sim.masses import mass_model
 from shared.sim.simulator import RunOptions, simulate
-from shared.sim.testing import LEVELS_FLIGHT, LEVELS_SMALL_PLATE, flat_disk, flat_plate
+from shared.sim.testing import (
+    LEVELS_FLIGHT,
+    LEVELS_SMALL_PLATE,
+    LEVELS_TINY_PLATE,
+    flat_disk,
+    flat_plate,
+)
 
 pytestmark = pytest.mark.usefixtures("native")
 
@@ -53,6 +59,21 @@ def test_a_held_plate_at_two_levels_drags_as_on_the_uniform_fine_lattice() -> No
     arm = -load[4] / load[2]
     assert arm == pytest.approx(plate.offset * plate.cells, rel=0.01)
     assert np.abs(load[[0, 1, 3, 5]]).max() < 1e-3 * load[2]  # mirror-symmetric in y
+
+
+@pytest.mark.long
+def test_a_held_plate_at_three_levels_drags_as_on_the_uniform_lattice_four_times_finer() -> None:
+    """The 2 × 2-cell plate, 1.5 cells off the centre of mass, on 22³ with two finer levels
+    of 16 cells (the finest a quarter of the spacing): Cd within 1 % of the uniform 88³
+    lattice's (four steps a step), the arm within 1 % of 1.5 cells. Measured (seed.json):
+    1.0023 of it, the arm 1.5006; two levels give 1.19 of it and the uniform 22³ lattice
+    2.6. Load conversions of the two levels' factors (64 and 256) that were right for 2
+    levels only would fail it four times over."""
+    plate = LEVELS_TINY_PLATE
+    nested, load = plate.drag(FLIGHT_TAU, levels=3, level_cells=plate.level_cells)
+    fine, _ = plate.drag(FLIGHT_TAU, factor=4)
+    assert nested / fine == pytest.approx(1.0, abs=0.01), (nested, fine)
+    assert -load[4] / load[2] == pytest.approx(plate.offset * plate.cells, rel=0.01)
 
 
 # -- a free flight ----------------------------------------------------------------------

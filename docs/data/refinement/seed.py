@@ -1,15 +1,15 @@
 """The seed on the finest of nested levels (docs/studies/refinement.md §3), on the native
-kernels: two held plates' drag (one off the centre of mass, for the torque's arm) and a
-free flight of the built-in library's single wing at 2 levels, each against the uniform
-lattice of the finest spacing and the uniform level-0 lattice. One JSON object with a
-section each:
+kernels: held plates' drag (off the centre of mass, for the torque's arm) at 2 levels and
+at 3, and a free flight of the built-in library's single wing at 2 levels, each against
+the uniform lattice of the finest spacing and the uniform level-0 lattice. One JSON
+object with a section each:
 
     PYTHONPATH=. .venv/bin/python docs/data/refinement/seed.py > docs/data/refinement/seed.json
 
-The cases are ``LEVELS_PLATE``, ``LEVELS_SMALL_PLATE`` and ``LEVELS_FLIGHT`` of
-:mod:`shared.sim.testing`, those of ``tests/sim/test_levels_seed.py``. Lattice units: 0.02
-= 1 m/s at the defaults; τ = 0.50018 is the flight's (air at dx 5 mm, dt 0.1 ms). Timings
-depend on the machine and its load (recorded).
+The cases are ``LEVELS_PLATE``, ``LEVELS_SMALL_PLATE``, ``LEVELS_TINY_PLATE`` and
+``LEVELS_FLIGHT`` of :mod:`shared.sim.testing`, those of ``tests/sim/test_levels_seed.py``.
+Lattice units: 0.02 = 1 m/s at the defaults; τ = 0.50018 is the flight's (air at dx 5 mm,
+dt 0.1 ms). Timings depend on the machine and its load (recorded).
 """
 
 from __future__ import annotations
@@ -24,18 +24,31 @@ import numpy as np
 
 from shared.schemas import InitialCondition
 from shared.sim.simulator import RunOptions, simulate
-from shared.sim.testing import LEVELS_FLIGHT, LEVELS_PLATE, LEVELS_SMALL_PLATE, LevelsPlate
+from shared.sim.testing import (
+    LEVELS_FLIGHT,
+    LEVELS_PLATE,
+    LEVELS_SMALL_PLATE,
+    LEVELS_TINY_PLATE,
+    LevelsPlate,
+)
 
 FLIGHT_TAU = 0.50018
 
 
-def plate_drag(plate: LevelsPlate) -> dict[str, Any]:
+def plate_drag(plate: LevelsPlate, levels: int = 2) -> dict[str, Any]:
+    """Cd of ``plate`` nested on ``levels`` levels, on the uniform lattice of the finest
+    spacing (``uniform_fine``), on 2 levels and the uniform lattice of their finer spacing
+    where ``levels`` is 3, and on the uniform level-0 lattice."""
+    finest = 2 ** (levels - 1)
     runs: dict[str, dict[str, Any]] = {
-        "nested": {"levels": 2, "level_cells": plate.level_cells},
-        "uniform_fine": {"factor": 2},
-        "uniform_coarse": {},
+        "nested": {"levels": levels, "level_cells": plate.level_cells},
+        "uniform_fine": {"factor": finest},
     }
-    out: dict[str, Any] = {"case": dataclasses.asdict(plate)}
+    if levels == 3:
+        runs["nested_2_levels"] = {"levels": 2, "level_cells": plate.level_cells}
+        runs["uniform_2x"] = {"factor": 2}
+    runs["uniform_coarse"] = {}
+    out: dict[str, Any] = {"case": dataclasses.asdict(plate), "levels": levels}
     for name, kw in runs.items():
         start = time.perf_counter()
         cd, late = plate.drag(FLIGHT_TAU, **kw)
@@ -82,6 +95,7 @@ def main() -> None:
         "load_average": os.getloadavg()[0],
         "plate": plate_drag(LEVELS_PLATE),
         "small_plate": plate_drag(LEVELS_SMALL_PLATE),
+        "tiny_plate_3_levels": plate_drag(LEVELS_TINY_PLATE, levels=3),
         "flight": free_flight(),
     }
     print(json.dumps(result, indent=1))
