@@ -1,8 +1,9 @@
 """Mass models: how a seed's mass is spread over its shape (``SimulationSpec.mass_model``).
 
 Every model puts ``spec.nut_fraction`` of ``spec.seed_mass`` in the nut, a point given the
-inertia of a solid sphere of ``NUT_RADIUS_CELLS`` cells, and spreads the rest over the
-surface; they differ in where the nut is and how the rest is spread:
+inertia of a solid sphere of ``NUT_RADIUS_CELLS`` cells (of the finest level on nested
+levels, where the seed's walls are), and spreads the rest over the surface; they differ in
+where the nut is and how the rest is spread:
 
 * ``paper``: the paper's public code. The nut at the origin of the shot shape's own
   coordinates (not carried along the geodesic), the rest as equal point masses on the
@@ -213,7 +214,11 @@ def _assemble_parts(
     outer = sum(m * second for m, _, second in parts) + m_nut * np.outer(nut, nut)
     cov = outer - mass * np.outer(center, center)  # Σ m (x−c)(x−c)ᵀ
     inertia = np.trace(cov) * np.eye(3) - cov
-    inertia += 0.4 * m_nut * (NUT_RADIUS_CELLS * spec.dx) ** 2 * np.eye(3)
+    # the nut's sphere is counted in cells of the level the seed's walls are on: the finest
+    # of nested levels (docs/studies/refinement.md §3), so that a nested flight and one on
+    # the uniform lattice of that spacing fly the same body
+    wall_dx = spec.dx * 0.5 ** (spec.levels - 1)
+    inertia += 0.4 * m_nut * (NUT_RADIUS_CELLS * wall_dx) ** 2 * np.eye(3)
     empty = np.zeros(0, np.int64)
     return MassModel(
         mass, center, inertia, v - center, nut - center, empty if vein is None else vein

@@ -10,7 +10,8 @@ from typing import Any, Protocol
 import numpy as np
 
 NUT_RADIUS_CELLS = 1.5
-"""The nut is a point mass with the inertia of a solid sphere of this radius (cells)."""
+"""The nut is a point mass with the inertia of a solid sphere of this radius (cells of the
+level the seed's walls are on: the grid, or the finest of nested levels)."""
 
 
 @dataclass(frozen=True)

@@ -88,9 +88,11 @@ def _flight(name: str) -> Any:
 def test_the_built_in_wing_falls_at_two_levels_as_on_the_uniform_fine_lattice() -> None:
     """The built-in single wing (1.5 cells a unit, 5·10⁻⁵ kg) released from rest on 20³ with
     a finer level over 14³ nodes, 400 level-0 steps (40 ms): it falls, without diverging
-    (simulate raises), and its drop is within 1 % of the same flight at one level on the
-    uniform lattice of the finer spacing (39³, 800 steps). Measured 1.0014 of it; the
-    uniform 20³ lattice drops 0.952 of it and free fall 1.198 (seed.json), both outside."""
+    (simulate raises), its drop is within 1 % of the same flight at one level on the
+    uniform lattice of the finer spacing (39³, 800 steps), and its angular velocity within
+    2 % of that flight's (the norm of the difference over the norm). Measured (seed.json):
+    1.0017 of the drop and 0.16 % off the spin; the uniform 20³ lattice drops 0.952 of it,
+    free fall 1.198, and its spin is 77 % off."""
     nested, fine = _flight("nested"), _flight("uniform_fine")
     assert np.array_equal(nested.t, fine.t)
     z, vz = nested.position[:, 2], nested.velocity[:, 2]
@@ -100,6 +102,19 @@ def test_the_built_in_wing_falls_at_two_levels_as_on_the_uniform_fine_lattice() 
     assert vz[-1] / fine.velocity[-1, 2] == pytest.approx(1.0, abs=0.01)
     assert drop < 0.95 * 0.5 * 9.8 * nested.t[-1] ** 2  # the air holds it back
     assert np.abs(nested.position[-1, :2]).max() < 0.1 * drop
+    spin, fine_spin = nested.angular_velocity[-1], fine.angular_velocity[-1]
+    assert np.linalg.norm(spin - fine_spin) < 0.02 * np.linalg.norm(fine_spin), (spin, fine_spin)
+
+
+def test_the_nut_is_counted_in_cells_of_the_finest_level() -> None:
+    """The nut's sphere is NUT_RADIUS_CELLS cells of the level the seed's walls are on, so a
+    nested flight and the one-level flight on the uniform lattice of the finest spacing fly
+    the same body; the level-0 lattice's nut is larger (the wing's inertia about y by 45 %)."""
+    mesh, nut = LEVELS_FLIGHT.seed()
+    specs = LEVELS_FLIGHT.specs()
+    inertia = {name: mass_model(mesh, nut, spec).inertia for name, spec in specs.items()}
+    assert np.allclose(inertia["nested"], inertia["uniform_fine"], rtol=1e-9, atol=0.0)
+    assert inertia["uniform_coarse"][1, 1] > 1.4 * inertia["nested"][1, 1]
 
 
 # -- the size rule and the refusals -------------------------------------------------------

@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from shared.schemas import InitialCondition
+from shared.sim.masses import mass_model
 from shared.sim.simulator import RunOptions, simulate
 from shared.sim.testing import (
     LEVELS_FLIGHT,
@@ -78,6 +79,7 @@ def free_flight() -> dict[str, Any]:
             "final_position_m": traj.position[-1].tolist(),
             "final_omega_rad_s": traj.angular_velocity[-1].tolist(),
             "max_mach": traj.diagnostics["max_mach"],
+            "inertia_diag_kg_m2": np.diag(mass_model(mesh, nut, spec).inertia).tolist(),
             "seconds": time.perf_counter() - start,
         }
     t = out["uniform_fine"]["t_s"][-1]
@@ -86,6 +88,12 @@ def free_flight() -> dict[str, Any]:
     out["nested_drop_over_fine"] = -out["nested"]["z_m"][-1] / fine
     out["coarse_drop_over_fine"] = -out["uniform_coarse"]["z_m"][-1] / fine
     out["free_fall_over_fine"] = out["free_fall_drop_m"] / fine
+    omega = {k: np.asarray(out[k]["final_omega_rad_s"]) for k in ("nested", "uniform_coarse")}
+    fine_omega = np.asarray(out["uniform_fine"]["final_omega_rad_s"])
+    for k, w in omega.items():
+        out[f"{k}_omega_error_over_fine"] = float(
+            np.linalg.norm(w - fine_omega) / np.linalg.norm(fine_omega)
+        )
     return out
 
 
