@@ -263,3 +263,32 @@ def test_calming_one_simulation_of_a_nested_batch_leaves_the_other() -> None:
         for now, was in zip((rho, v, p), before[level], strict=True):
             assert np.array_equal(now[1], was[1])
         assert np.abs(before[level][1][0]).max() > 1e-3  # there was flow to calm
+
+
+def test_nested_flights_in_a_batch_fly_as_alone_on_any_thread_count() -> None:
+    """Two seeds in one batch at 2 levels fly as each does alone, and one flight is the same
+    to the bit on 1 and 2 threads (the walls' loads are summed in slot order)."""
+    from shared.sim.simulator import simulate_batch
+    from shared.sim.testing import single_wing
+
+    spec = SimulationSpec(grid=20, steps=40, record_every=10, levels=2, level_cells=12)
+    wing, disk = single_wing(1.5), flat_disk(0.8)
+    alpha = InitialCondition(euler=(0.2, -0.1, 0.3), velocity=(0.3, 0.0, -0.2))
+    alone = [
+        simulate(wing, np.zeros(3), alpha, spec, options=RunOptions(kernels="native", threads=t))
+        for t in (1, 2)
+    ]
+    np.testing.assert_array_equal(alone[0].position, alone[1].position)
+    np.testing.assert_array_equal(alone[0].angular_velocity, alone[1].angular_velocity)
+    assert np.abs(alone[0].angular_velocity).max() > 0.01  # the wing turns: walls at work
+    batch = simulate_batch(
+        [(disk, np.zeros(3), InitialCondition()), (wing, np.zeros(3), alpha)],
+        spec,
+        options=RunOptions(kernels="native"),
+    )
+    together = batch[1]
+    assert not isinstance(together, Exception)
+    np.testing.assert_allclose(together.position, alone[0].position, rtol=1e-6, atol=1e-12)
+    np.testing.assert_allclose(
+        together.angular_velocity, alone[0].angular_velocity, rtol=1e-5, atol=1e-9
+    )
