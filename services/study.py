@@ -63,12 +63,29 @@ class JobRunner:
 
     def run(self, specs: list[SampleSpec]) -> dict[str, dict[str, Any]]:
         """Status, loss and error of each spec's row once its job ran, by sample id."""
-        from services.dispatch import submit_samples
+        from services.dispatch import enqueue_specs, submit_samples
         from shared.queueing import SAMPLE_JOB
         from shared.store import samples
+        from shared.store.models import SampleRow
 
+        # Rows a killed run left queued again (its jobs died with it; this executor is new
+        # and holds none): a new job each, or they would be read back as lost flights.
+        with self.store.reader() as s:
+            found = (s.get(SampleRow, x.sample_id) for x in specs)
+            stranded = {
+                r.id: r.enqueues
+                for r in found
+                if r is not None and r.status == "queued" and r.enqueues > 0
+            }
         news = [samples.NewSample(spec=x, owner="study", key=x.sample_id) for x in specs]
         submit_samples(self.store, self.executor, SAMPLE_JOB, news)
+        enqueue_specs(
+            self.store,
+            self.executor,
+            SAMPLE_JOB,
+            [x for x in specs if x.sample_id in stranded],
+            enqueue={k: n + 1 for k, n in stranded.items()},
+        )
         while self.executor.pump():
             pass
         with self.store.reader() as s:

@@ -430,3 +430,37 @@ def test_study_killed_with_sigkill_continues_from_its_store(tmp_path: Path) -> N
     after = _rows(db)
     # the samples done before the kill were not flown again
     assert all(after[k] == ("done", t) for k, t in done_before.items())
+
+
+@needs_builtin
+@pytest.mark.slow
+def test_a_reflight_cut_off_by_a_kill_is_flown_when_the_study_starts_again(
+    tmp_path: Path,
+) -> None:
+    out = tmp_path / "study"
+    args = ["--task", str(_tiny(tmp_path)), "--reflights", "2", "--out", str(out), "--json"]
+    first = _cli("spin", *args)
+    assert first.exit_code == 0, first.output  # type: ignore[attr-defined]
+    # what a SIGKILL in the middle of a re-flight leaves: its row running, no result, and
+    # the study's report not yet written
+    db = out / "study.db"
+    with sqlite3.connect(db) as con:
+        (cut,) = con.execute(
+            "SELECT id FROM samples WHERE id LIKE 'reflight-%' ORDER BY id LIMIT 1"
+        ).fetchone()
+        con.execute(
+            "UPDATE samples SET status = 'running', loss = NULL, finished_at = NULL,"
+            " trajectory = NULL WHERE id = ?",
+            (cut,),
+        )
+    (out / "study.json").unlink()
+    again = _cli("spin", *args)
+    assert again.exit_code == 0, again.output  # type: ignore[attr-defined]
+    status, finished = _rows(db)[cut]
+    assert status == "done" and finished is not None
+    with sqlite3.connect(db) as con:
+        (enqueues,) = con.execute("SELECT enqueues FROM samples WHERE id = ?", (cut,)).fetchone()
+    assert enqueues == 2  # its first job died with the killed run; this one flew it
+    report = json.loads((out / "study.json").read_text())
+    designs = report["evaluation"]["designs"]
+    assert all(d["done"] == d["flights"] == 2 for d in designs.values())
