@@ -22,7 +22,7 @@ $(STAMP): pyproject.toml
 # on the default 41³ lattice, embedded (SQLite + inline executor), then re-fly the start,
 # each base and the optimised design under RUN_REFLIGHTS fresh α and compare them launch by
 # launch: the table and the paired verdicts are printed and land, with the figures, in
-# $(RUN_OUT). 18 flights, within 10 minutes on 2 cores (docs/results.md, "`make run`"). Started
+# $(RUN_OUT). 18 flights: minutes on 2 cores (docs/results.md, "`make run`"). Started
 # again it finds its finished study there; `rm -rf $(RUN_OUT)` starts over.
 RUN_OUT ?= out/run
 RUN_REFLIGHTS ?= 3

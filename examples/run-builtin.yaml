@@ -7,7 +7,7 @@
 # They fall faster than the natural seeds and settle later (v_t/g = 0.22-0.23 s), yet over
 # the tail, from 0.49 s, they fall at 98-99 % of their descent over the last 30 % of a 1 s
 # flight (docs/results.md, "`make run`").
-# The same budget as examples/run.yaml, for the same 10 minutes: 3 iterations of the centre
+# The same budget as examples/run.yaml (see there why): 3 iterations of the centre
 # and two probes (three flights an iteration, the fewest that fit a gradient of 2 weights),
 # then 3 fresh launches of both bases and the optimised design (the start is five_wings
 # alone): 18 flights of 7000 steps. Started at five_wings alone, the better base.

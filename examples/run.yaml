@@ -15,13 +15,13 @@
 # (docs/results.md, "`make run`"). The tail of a 0.4 s flight starts at 0.28 s, under two
 # settling times: it would score how fast a seed gathers speed as much as its fall.
 #
-# Why this budget: `make run` must end within 10 minutes on 2 cores, and a flight of 7000
-# steps takes about 24 s there, so it flies 18: 3 iterations of the centre and two probes
-# (three flights an iteration, the fewest that fit a gradient of 2 weights), then 3 fresh
-# launches (the Makefile's RUN_REFLIGHTS) of each base and the optimised design (the start
-# is seed00 alone, so its flights are seed00's). A third base (seed40) would add a probe to
-# every iteration and a design to the evaluation, 25 flights; a shorter flight would read
-# the release. Started at seed00 alone, the best base, so the gain is over the best base,
+# Why this budget: `make run` is meant to end within 10 minutes on 2 cores, so it flies 18
+# flights of 7000 steps (docs/results.md, "`make run`", the time they took): 3 iterations of
+# the centre and two probes (three flights an iteration, the fewest that fit a gradient of 2
+# weights), then 3 fresh launches (the Makefile's RUN_REFLIGHTS) of each base and the
+# optimised design (the start is seed00 alone, so its flights are seed00's). A third base
+# (seed40) would add a probe to every iteration and a design to the evaluation, 25 flights;
+# a shorter flight would read the release. Started at seed00 alone, the best base, so the gain is over the best base,
 # not over a poor start. The paper's ZeroGrads moves each weight by at most 0.03 an
 # iteration (3 Adam steps of 0.01), a reach of 3 over its 100 iterations; in 3 iterations
 # that step would keep the centre within 0.09 of seed00, and steps of 0.1 (at most 0.3 an

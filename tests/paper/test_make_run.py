@@ -1,7 +1,8 @@
 """``make run``: its two task files (the natural library's and the built-in one's), which of
 them the Makefile flies, the whole command on a coarse lattice, and (marker ``long``) the
-whole command as a newcomer runs it, with the claim it makes: the optimised seed falls at
-least 15 % slower than the best base, the paired interval wholly below zero."""
+whole command as a newcomer runs it (both task files at once), with the claim it makes: the
+optimised seed falls at least 15 % slower than the best base, the paired interval wholly
+below zero."""
 
 from __future__ import annotations
 
@@ -9,6 +10,7 @@ import json
 import re
 import shutil
 import subprocess
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
@@ -24,6 +26,9 @@ REPO = Path(__file__).resolve().parents[2]
 
 TASKS = {"natural": "run.yaml", "builtin": "run-builtin.yaml"}
 """`make run`'s task file with ../shared/seeds present and with it absent."""
+
+NATURAL_LIBRARY = REPO.parent / "shared" / "seeds" / "natural5000" / "momenta.npz"
+"""The file whose presence makes the Makefile fly the natural task file."""
 
 FIGURES = ("loss_curve", "radar", "shapes", "trajectories")
 """What `make run` draws in its folder besides the table and study.json."""
@@ -64,11 +69,10 @@ def test_make_run_task_files_read_a_settled_descent(name: str) -> None:
     assert spec.optimizer.probes == len(spec.bases)
 
 
-FLIGHT_STEPS_MAX = 28 * 7000
+FLIGHT_STEPS_MAX = 18 * 7000
 """The most lattice steps on 41³ that `make run` may fly in all, task flights and
-re-flights: what the measured run of the natural task flies (docs/results.md, "`make run`",
-its time), the larger of the two: 12 min 35 s on 2 idle cores, so a task that flies more
-is slower still."""
+re-flights: what the timed runs of both task files fly (docs/results.md, "`make run`", its
+time), so a task that flies more is slower than they were."""
 
 
 def _makefile_default(name: str) -> str:
@@ -145,22 +149,52 @@ def test_the_short_form_of_make_run_designs_evaluates_and_prints_the_verdicts(
         assert (out / f"{figure}.png").is_file(), figure
 
 
+@pytest.fixture(scope="module")
+def started_make_runs(
+    tmp_path_factory: pytest.TempPathFactory,
+) -> Iterator[dict[str, tuple[subprocess.Popen[str], Path]]]:
+    """`make run` with each task file, both started at once (a machine of the pool runs two
+    flights at a time; here it costs each run only time), each in a folder of its own with
+    its stdout and stderr; a test waits for its own. The natural one starts only where the
+    library lies beside the checkout."""
+    runs: dict[str, tuple[subprocess.Popen[str], Path]] = {}
+    for variant, name in TASKS.items():
+        if variant == "natural" and not NATURAL_LIBRARY.exists():
+            continue
+        folder = tmp_path_factory.mktemp(f"make-run-{variant}")
+        with (folder / "stdout.txt").open("w") as out, (folder / "stderr.txt").open("w") as err:
+            runs[variant] = (
+                subprocess.Popen(
+                    ["make", "run", f"RUN_TASK=examples/{name}", f"RUN_OUT={folder / 'run'}"],
+                    cwd=REPO,
+                    stdout=out,
+                    stderr=err,
+                    text=True,
+                ),
+                folder,
+            )
+    yield runs
+    for process, _ in runs.values():
+        if process.poll() is None:
+            process.kill()
+            process.wait()
+
+
 @pytest.mark.long
 def test_make_run_designs_a_seed_that_falls_at_least_15_percent_slower_than_the_best_base(
-    tmp_path: Path, variant: str
+    variant: str, started_make_runs: dict[str, tuple[subprocess.Popen[str], Path]]
 ) -> None:
-    """The whole `make run` (minutes: 24-28 flights of 0.7 s on 41³), each task file."""
-    out = tmp_path / "run"
-    task = f"RUN_TASK=examples/{TASKS[variant]}"
-    done = subprocess.run(
-        ["make", "run", task, f"RUN_OUT={out}"], cwd=REPO, capture_output=True, text=True
-    )
-    assert done.returncode == 0, done.stderr[-4000:]
+    """The whole `make run` (minutes: 18 flights of 0.7 s on 41³), each task file."""
+    process, folder = started_make_runs[variant]
+    process.wait()
+    stdout = (folder / "stdout.txt").read_text()
+    assert process.returncode == 0, (folder / "stderr.txt").read_text()[-4000:]
+    out = folder / "run"
     report = json.loads((out / "study.json").read_text())
     assert report["status"] == "done" and report["task"] == Path(TASKS[variant]).stem
     comparison = report["comparison"]
     assert report["relative_change"] <= GAIN and comparison["relative_change"] <= GAIN
     assert comparison["ci95"][1] < 0 and comparison["verdict"] == "better"
-    assert "BETTER" in done.stdout and "95 % interval" in done.stdout
+    assert "BETTER" in stdout and "95 % interval" in stdout
     for figure in FIGURES:
         assert (out / f"{figure}.png").is_file(), figure

@@ -127,7 +127,7 @@ def test_log_starts_from_the_nearest_library_blend(small_template) -> None:
     assert result.relative_distance < 0.5 * zero.relative_distance
 
 
-@pytest.mark.slow
+@pytest.mark.long  # two whole fits of a 5000-vertex seed: minutes on 2 cores
 def test_log_fits_a_withheld_natural_seed_the_same_twice(seeds_dir) -> None:
     from shared.shapes.fit_settings import FROM_LIBRARY
     from shared.shapes.library import load_library
