@@ -26,4 +26,4 @@ optimizer:
   probes: 2
   sigma: 0.15
   sigma_decay: 0.99
-  weight_lr: 0.1
+  weight_lr: 0.15

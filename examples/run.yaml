@@ -24,8 +24,11 @@
 # a shorter flight would read the release. Started at seed00 alone, the best base, so the gain is over the best base,
 # not over a poor start. The paper's ZeroGrads moves each weight by at most 0.03 an
 # iteration (3 Adam steps of 0.01), a reach of 3 over its 100 iterations; in 3 iterations
-# that step would keep the centre within 0.09 of seed00, and steps of 0.1 (at most 0.3 an
-# iteration, twice the probes' σ) give them the paper's reach.
+# that step would keep the centre within 0.09 of seed00. The design lies at the cap, the
+# second weight about 1 from the start: steps of 0.15 (at most 0.45 an iteration, three
+# times the probes' σ) reach 1.35 in the 3 iterations. Steps of 0.1 reach 0.9, so the
+# centre stopped short of it, still descending, and the gain hung on the last digits of
+# the arithmetic: −15.6 % on an AVX2 machine, −14.1 % on an AVX-512 one (docs/results.md).
 # Each release has its Euler angles uniform in ±0.005 rad (the task's p(α)); the default
 # flight configuration (41³ cells of 5 mm, dt = 0.1 ms, shell masses of 0.5 g).
 name: run
@@ -43,4 +46,4 @@ optimizer:
   probes: 2
   sigma: 0.15
   sigma_decay: 0.99
-  weight_lr: 0.1
+  weight_lr: 0.15
