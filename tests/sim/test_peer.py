@@ -52,11 +52,24 @@ def _record(key: str) -> dict[str, Any]:
     return json.loads((PEER / f"{key}.json").read_text())
 
 
+REFINED_COUNT_SPREAD = 0.02
+"""Relative spread allowed in the vertex and face counts of a shot mesh that was refined.
+Unfolding subdivides the faces that fold, a decision on positions that Exp* gives to the
+last digits of its arithmetic, which depend on the CPU's vector width: seed120's six
+rounds give 14,149 vertices on one machine and 14,018 (0.9 % fewer) on another, with the
+bounding boxes equal to 5e-6. A mesh refined in no round has the template's counts."""
+
+
 def _same_mesh(seed: SeedShape, record: dict[str, Any]) -> None:
-    """samara's shot mesh is the one the public code flew (counts and bounding box)."""
+    """samara's shot mesh is the one the public code flew: the same bounding box, and the
+    same counts (within :data:`REFINED_COUNT_SPREAD` where unfolding refined it)."""
     v = np.asarray(seed.mesh.vertices)
-    assert len(v) == record["mesh"]["vertices"]
-    assert len(seed.mesh.faces) == record["mesh"]["faces"]
+    spread = REFINED_COUNT_SPREAD if seed.refinement_rounds else 0.0
+    for got, recorded in (
+        (len(v), record["mesh"]["vertices"]),
+        (len(seed.mesh.faces), record["mesh"]["faces"]),
+    ):
+        assert abs(got - recorded) <= spread * recorded, (got, recorded)
     np.testing.assert_allclose(v.min(axis=0), record["mesh"]["bbox_min"], atol=1e-4)
     np.testing.assert_allclose(v.max(axis=0), record["mesh"]["bbox_max"], atol=1e-4)
 
