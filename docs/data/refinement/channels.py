@@ -57,17 +57,15 @@ class LockedToFine(NestedNativeFluid):
         strain = 0.0 if "v" in self.take else self.plan.strains[0]
         coupling.exchange(0, lv.now)
         for theta in (0.0, 0.5):
-            coupling.ghosts(
-                lv.now, lv.next, theta, child.now, ratio, self._shifts[0], strain=strain
-            )
+            coupling.ghosts(lv.now, lv.next, theta, child.now, ratio, self.shifts[0], strain=strain)
             self._take(child.now)
             coupling.exchange(1, child.now)
             child.stream()
             child.swap()
             self.fine.step()
-        coupling.ghosts(lv.now, lv.next, 1.0, child.now, ratio, self._shifts[0], strain=strain)
+        coupling.ghosts(lv.now, lv.next, 1.0, child.now, ratio, self.shifts[0], strain=strain)
         self._take(child.now)
-        coupling.restrict(lv.next, child.now, 1.0 / ratio, self._unshifts[0], child.next, 0.5)
+        coupling.restrict(lv.next, child.now, 1.0 / ratio, self.unshifts[0], child.next, 0.5)
         coupling.reflux(lv.next)
         lv.swap()
 
