@@ -68,7 +68,7 @@ WALL_HELP = "the wall rule on cut links: regularised (default) or bounce_back (d
 
 SIMULATE_LEVELS_HELP = (
     "nested lattice levels, each halving the spacing and time step over a cube about the seed, "
-    "which lives on the finest (native kernels; docs/studies/refinement.md)"
+    "which lives on the finest (docs/studies/refinement.md)"
 )
 """Help of ``samara simulate --levels`` (``SimulationSpec.levels``)."""
 

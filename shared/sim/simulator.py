@@ -17,7 +17,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from shared.errors import ConfigurationError, SimulationDiverged
+from shared.errors import SimulationDiverged
 from shared.nesting import center_of
 from shared.schemas import InitialCondition, SimulationSpec
 from shared.shapes.mesh import TriangleMesh
@@ -121,12 +121,6 @@ def simulate_batch(
     if not flights:
         return []
     backend = select_backend(opts.kernels, spec.arch, opts.threads)
-    if spec.levels > 1 and backend.name != "native":
-        # the coupling of the levels (backends/native/levels.c, nested.py) has C kernels only
-        raise ConfigurationError(
-            f"flights on {spec.levels} nested levels run on the native kernels, not "
-            f"{backend.name}: fly them with kernels='native' on the CPU, or levels=1"
-        )
     run = _BatchRun(flights, spec, opts, backend)
     return run.run(progress)
 

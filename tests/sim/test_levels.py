@@ -97,16 +97,6 @@ def test_the_spec_refuses_levels_that_do_not_fit_and_counts_their_cost() -> None
     assert two.cost == (41**3 + 2 * 40**3) * two.steps  # level 1: 2·20 nodes an edge
 
 
-def test_only_the_native_kernels_nest_levels_for_now() -> None:
-    from shared.sim.backends import BACKENDS
-
-    for name, cls in BACKENDS.items():
-        if name == "native":
-            continue
-        with pytest.raises(ConfigurationError, match="nested levels run on the native"):
-            cls().make_fluid(16, 1, tau=0.56, levels=2)
-
-
 def test_a_level_relaxing_at_tau_1_is_refused() -> None:
     with pytest.raises(ConfigurationError, match=r"level 1 .* within 0.05 of 1"):
         _nested(16, 0.75)  # τ = 0.75 on level 0 is τ = 1 on level 1

@@ -188,18 +188,6 @@ def test_cut_cells_of_the_grid_are_refused_by_a_nested_fluid() -> None:
         fluid.step(cuts)
 
 
-def test_flights_on_nested_levels_are_refused_on_the_taichi_kernels(taichi_cpu: str) -> None:
-    spec = SimulationSpec(grid=16, steps=2, record_every=1, levels=2)
-    with pytest.raises(ConfigurationError, match="nested levels run on the native kernels"):
-        simulate(
-            flat_plate(0.5, 0.5),
-            np.zeros(3),
-            InitialCondition(),
-            spec,
-            options=RunOptions(kernels="taichi"),
-        )
-
-
 def test_simulate_takes_levels_and_refuses_fewer_than_one(tmp_path: Path) -> None:
     from cli import _assemble
     from cli.apps import app

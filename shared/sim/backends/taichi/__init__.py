@@ -1,8 +1,8 @@
 """The Taichi backend: the simulator's kernels in Taichi, on the CPU or a CUDA device.
 
 The reference implementation of the scheme and the GPU path. Its modules import Taichi at
-their top (:mod:`.stream`, :mod:`.cut`) or inside their functions (:mod:`.fluid`,
-:mod:`.cutcells`); :mod:`.runtime` initialises Taichi once per process, in
+their top (:mod:`.stream`, :mod:`.cut`, :mod:`.levels`) or inside their functions
+(:mod:`.fluid`, :mod:`.nested`, :mod:`.cutcells`); :mod:`.runtime` initialises Taichi once per process, in
 :meth:`TaichiBackend.prepare`, never at import.
 """
 
@@ -11,7 +11,6 @@ from __future__ import annotations
 import importlib.util
 from typing import TYPE_CHECKING, Any
 
-from shared.errors import ConfigurationError
 from shared.sim.backends.base import SimulatorBackend
 
 if TYPE_CHECKING:
@@ -48,12 +47,9 @@ class TaichiBackend(SimulatorBackend):
         from shared.sim.backends.taichi.fluid import TaichiFluid
 
         if kw.get("levels", 1) > 1:
-            # the nested levels' coupling (shared.sim.levels) has C kernels only: a Taichi
-            # version of backends/native/levels.c and nested.py plugs in here
-            raise ConfigurationError(
-                f"the taichi kernels run one lattice level, not {kw['levels']}: nested "
-                "levels run on the native kernels (kernels='native', on the CPU)"
-            )
+            from shared.sim.backends.taichi.nested import NestedTaichiFluid
+
+            return NestedTaichiFluid(n, batch, **kw)
         return TaichiFluid(n, batch, **kw)
 
     def make_cut_cells(self, n: int, batch: int, surface: Surface, areas: np.ndarray) -> CutCells:
