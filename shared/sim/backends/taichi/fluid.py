@@ -49,39 +49,22 @@ class TaichiFluid(Fluid):
         self._m16[self.current].from_numpy(m16)
 
     def _step(self, cuts: Any) -> None:
-        from shared.sim.backends.taichi import stream
-
         walls = cuts if cuts is not None else _no_cuts(self.batch, self.n)
         src, dst = self.current, 1 - self.current
         arrays = (self._m32[src], self._m16[src], self._m32[dst], self._m16[dst], self.params)
         common = (self.tau, self.smag, int(self.positivity), self.p_scale)
-        stream.stream_bulk(*arrays, self.batch, self.n, *common, self._p_dtype)
-        stream.stream_border(
-            *arrays,
-            walls.slot,
-            walls.slot_mask,
-            walls.slot_q,
-            self.wall_load,
-            self.wall_index,
+        stream_lattice(
+            arrays,
             self.batch,
             self.n,
-            *common,
-            self.periodic,
+            common,
             self._p_dtype,
+            self.wall_load,
+            self.wall_index,
+            border=walls,
+            periodic=self.periodic,
+            cuts=cuts,
         )
-        if cuts is not None:
-            stream.stream_cut(
-                *arrays,
-                cuts.slot_cell,
-                cuts.slot_mask,
-                cuts.slot_q,
-                cuts.counters,
-                self.wall_load,
-                self.wall_index,
-                self.n,
-                *common,
-                self._p_dtype,
-            )
         self.current = dst
 
     def take_wall_load(self) -> np.ndarray:
@@ -96,6 +79,56 @@ class TaichiFluid(Fluid):
 
         stream.health(self._m32[self.current], self._health, self.cells)
         return self._health.to_numpy().astype(np.float64)
+
+
+def stream_lattice(
+    arrays: tuple[Any, ...],
+    batch: int,
+    n: int,
+    common: tuple[float, float, int, float],
+    p_dtype: Any,
+    wall_load: Any,
+    wall_index: int,
+    *,
+    border: Any,
+    periodic: bool,
+    cuts: Any,
+) -> None:
+    """One stream–collide of a lattice of ``batch`` × ``n``³ nodes (``arrays``: src32,
+    src16, dst32, dst16, params; ``common``: τ, C², positivity, P scale): the bulk, then the
+    border cells unless ``border`` is None (a finer level of nested ones, whose ghost layer
+    the coupling fills; else the cut cells' dense slots there), then the interior cut cells
+    of ``cuts`` (None: none), their load into ``wall_load``."""
+    from shared.sim.backends.taichi import stream
+
+    stream.stream_bulk(*arrays, batch, n, *common, p_dtype)
+    if border is not None:
+        stream.stream_border(
+            *arrays,
+            border.slot,
+            border.slot_mask,
+            border.slot_q,
+            wall_load,
+            wall_index,
+            batch,
+            n,
+            *common,
+            periodic,
+            p_dtype,
+        )
+    if cuts is not None:
+        stream.stream_cut(
+            *arrays,
+            cuts.slot_cell,
+            cuts.slot_mask,
+            cuts.slot_q,
+            cuts.counters,
+            wall_load,
+            wall_index,
+            n,
+            *common,
+            p_dtype,
+        )
 
 
 _EMPTY_CACHE: dict[tuple[int, int], Any] = {}

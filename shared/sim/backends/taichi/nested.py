@@ -76,8 +76,6 @@ class NestedTaichiFluid(NestedFluid):
         self._fine_load = ti.ndarray(ti.i64, (self.batch, 6))
         """The finest level's momentum exchange (fixed point, :data:`.stream.FORCE_SCALE`)."""
         self._fine_load.fill(0)
-        self._air_load = ti.ndarray(ti.i64, (self.batch, 6))
-        """Where level 0's border cells, which no seed cuts, would add a load."""
         self._health = ti.ndarray(ti.f32, (self.batch, 4))
 
     def _upload_params(self) -> None:
@@ -94,44 +92,24 @@ class NestedTaichiFluid(NestedFluid):
         return self._levels[-1].params
 
     def _stream(self, level: int, cuts: Any) -> None:
-        from shared.sim.backends.taichi import stream
-        from shared.sim.backends.taichi.fluid import _no_cuts
+        from shared.sim.backends.taichi.fluid import _no_cuts, stream_lattice
 
         lv = self._levels[level]
-        arrays = (*lv.now, *lv.next, lv.params)
         finest = level == self.levels - 1
-        tau = self.plan.taus[level]
-        common = (tau, self.smag, int(self.positivity and finest), self.p_scale)
-        # a finer level's bulk is all but its ghost layer, which the coupling fills
-        stream.stream_bulk(*arrays, self.batch, lv.edge, *common, self._p_dtype)
-        if level == 0:
-            air = _no_cuts(self.batch, lv.edge)
-            stream.stream_border(
-                *arrays,
-                air.slot,
-                air.slot_mask,
-                air.slot_q,
-                self._air_load,
-                self.wall_index,
-                self.batch,
-                lv.edge,
-                *common,
-                self.periodic,
-                self._p_dtype,
-            )
-        if cuts is not None:
-            stream.stream_cut(
-                *arrays,
-                cuts.slot_cell,
-                cuts.slot_mask,
-                cuts.slot_q,
-                cuts.counters,
-                self._fine_load,
-                self.wall_index,
-                lv.edge,
-                *common,
-                self._p_dtype,
-            )
+        common = (self.plan.taus[level], self.smag, int(self.positivity and finest), self.p_scale)
+        # level 0 has the box's faces; a finer level's ghost layer is the coupling's to fill
+        stream_lattice(
+            (*lv.now, *lv.next, lv.params),
+            self.batch,
+            lv.edge,
+            common,
+            self._p_dtype,
+            self._fine_load,
+            self.wall_index,
+            border=_no_cuts(self.batch, lv.edge) if level == 0 else None,
+            periodic=self.periodic,
+            cuts=cuts,
+        )
 
     def _ghosts(self, level: int, theta: float, strain: float, every: bool = False) -> None:
         from shared.sim.backends.taichi import levels
