@@ -1,6 +1,8 @@
 """The scheme of nested lattice levels, whatever the kernels: each level's relaxation time,
 the rescaling of the non-equilibrium stress between levels, each level's parameter block,
-and each node's share of the composite volume (docs/studies/refinement.md).
+each node's share of the composite volume (docs/studies/refinement.md), and the nested
+fluid's order of a step and host side (:class:`NestedFluid`, whose hooks each backend's
+kernels fill in).
 
 Where the levels sit is :mod:`shared.nesting`. A finer level halves the spacing and the
 time step (acoustic scaling): lattice velocities are the same on every level, the
