@@ -63,7 +63,9 @@ class FitSettings:
     tolerance: float = 0.0
     """A stage ends once its data term fell by less than this fraction over its last
     ``window`` iterations (0: every stage runs its full ``iterations``, scipy's own
-    convergence tests included). With a tolerance, scipy's tests are off and a stage that
+    convergence tests included). The fall is judged against the data term's value, not
+    against the stage's fall so far: that rule ends the coarse first stage while it still
+    moves the shape a lot, and a shorter first stage starts the finer ones in another basin. With a tolerance, scipy's tests are off and a stage that
     L-BFGS-B ends early (a failed line search) restarts from where it got to while the
     data term still falls."""
     window: int = 5
@@ -77,6 +79,12 @@ class FitSettings:
     """How far, as a fraction of the stage's data-term width, L-BFGS-B's first step (and its
     first after each restart) may move the shape (0: a unit step in the momentum, scipy's
     own). A step beyond the width the data term resolves makes the line search fail."""
+    reach_factor: float = 0.0
+    """A stage's width is at least this multiple of the measured relative distance of the
+    nearest shape so far (0: the widths as given). A Gaussian kernel pulls a part of the
+    shape towards the target only from within about its width; with the mean distance at
+    d, many parts lie further than d off, and a width under 2 d leaves them unseen while the
+    data term refines the parts already close."""
     goal: float = 0.0
     """The fit ends after the first stage whose shape lies within this relative distance
     of the target (mean surface distance over the diagonal, both ways; 0: run every stage)."""
@@ -103,6 +111,7 @@ UNSEEN = FitSettings(
     goal=0.003,
     cluster_factor=60.0,
     first_step=0.25,
+    reach_factor=2.0,
 )
 """Coarse to fine in both the data term's width and the momentum's resolution, from the
 library's nearest blend or zero momentum, whichever ends the first stage lower (a blend of
@@ -113,7 +122,11 @@ step moving the shape by a quarter of the stage's width (a unit step in the mome
 flings it far past what the data term resolves, and the line search gives up with the
 stage unmoved), and the fit ends after the first stage within 0.3 % of the target (a third
 of the protocol's median bar): the finest stages cost the most and, once there, move the
-shape by less than that."""
+shape by less than that. A stage's width is never under twice the measured distance of the
+nearest shape so far, which the stage starts from, and the answer is the nearest stage's:
+a kernel narrower than the parts still off refines the parts already close and can draw
+the surfaces apart (withheld from the library, seed10 went 2.3 % → 2.6 % in its fifth
+stage at 3 % of the diagonal)."""
 
 
 @dataclass(frozen=True)
@@ -125,7 +138,8 @@ class FitResult:
     seconds: float
     iterations: int
     data_term: float
-    """Final normalised varifold distance e / ⟨T, T⟩ at the finest width."""
+    """Normalised varifold distance e / ⟨T, T⟩ where the answer's stage ended, at its width
+    (the last stage's, where stages are not measured: no tolerance and no goal)."""
     kinetic_energy: float
     mean_distance: float
     """Symmetric mean vertex-to-surface distance between the shape and the target."""

@@ -19,8 +19,10 @@ the answer, zero off the sample, is an ordinary (N, 3) momentum. :data:`UNSEEN`,
 sample part of the next), runs its first stage from zero momentum as well as from the
 blend and goes on from the lower, scales L-BFGS-B's first step to the stage's data-term
 width (:func:`shared.shapes.fit_lbfgs.minimise`), lets each stage run while its data term
-falls, and ends once the shape is within 0.3 % of the target; its protocol (:mod:`shared.shapes.log_protocol`)
-holds it to shapes far from every library blend.
+falls, widens a stage's data term to twice the measured distance of the nearest shape so
+far, starts each stage from that shape and answers with it, and ends once the shape is
+within 0.3 % of the target; its protocol (:mod:`shared.shapes.log_protocol`) holds it to
+shapes far from every library blend.
 
 Every part is deterministic (the native kernels fix their summation order, the face
 measure's gradient adds in index order, clusters of faces sum in a fixed order, L-BFGS-B
@@ -435,10 +437,12 @@ def _fit(
     last = len(settings.widths) - 1
 
     def run_stage(
-        index: int, full: np.ndarray, name: str
+        index: int, full: np.ndarray, name: str, nearest: float = 0.0
     ) -> tuple[np.ndarray, float, float, StageReport | None]:
-        """One stage from ``full`` (N, 3): its momentum (N, 3), objective, data term and report."""
-        width, iterations, count = settings.widths[index], settings.iterations[index], counts[index]
+        """One stage from ``full`` (N, 3): its momentum (N, 3), objective, data term and
+        report; ``nearest`` is the measured relative distance of ``full``'s shape."""
+        width = max(settings.widths[index], settings.reach_factor * nearest)
+        iterations, count = settings.iterations[index], counts[index]
         clock = time.perf_counter()
         problem = problem_of(count)
         p = torch.tensor(on_control(problem, full), dtype=real, device=device, requires_grad=True)
@@ -483,8 +487,15 @@ def _fit(
 
     full = full0
     data_value = float("nan")
+    # the stage whose shape lies nearest the target by the measured distance, the one the
+    # protocol scores: a finer width can lower its varifold term while the surfaces draw
+    # apart (it matches the detail it now resolves by moving parts it no longer sees, a
+    # width or more away), so the next stage starts from the nearest shape so far, and the
+    # answer is the nearest stage's
+    best: tuple[float, np.ndarray, float] | None = None
     for index in range(len(settings.widths)):
-        full, loss, data_value, report = run_stage(index, full, f"stage {index + 1}")
+        start_from, nearest = (full, 0.0) if best is None else (best[1], best[0])
+        full, loss, data_value, report = run_stage(index, start_from, f"stage {index + 1}", nearest)
         if index == 0 and blend and np.any(full0):
             # the blend of other shapes may lie in another basin than the target's: the
             # first stage runs from zero momentum too, and the lower objective goes on
@@ -498,8 +509,12 @@ def _fit(
                 stages.append(replace(other[3], name="stage 1 from zero"))
         if report is not None:
             stages.append(report)
+            if best is None or report.relative_distance < best[0]:
+                best = (report.relative_distance, full, data_value)
             if settings.goal > 0 and report.relative_distance <= settings.goal:
                 break
+    if best is not None:
+        _, full, data_value = best
     done = len(history)
     momentum = full.astype(np.float32)
     with torch.no_grad():

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from shapes_support import smooth_momentum
@@ -209,3 +211,29 @@ def test_the_first_stage_also_runs_from_zero_and_the_lower_objective_goes_on(
     assert bool(result.blend) == from_zero  # the blend is the fit's start only where it won
     again = fit_momentum(small_template, target, settings, library=library)
     np.testing.assert_array_equal(again.momentum, result.momentum)
+
+
+def test_a_stage_sees_twice_the_nearest_distance_and_the_answer_is_the_nearest_stage(
+    small_template,
+) -> None:
+    """Four control points cannot hold the first stage's shape (its momentum lumps onto
+    them): the second stage ends further off, and the fit answers with the first's."""
+    truth = 2.0 * smooth_momentum(small_template, seed=5)
+    target = small_template.with_vertices(
+        exp_map(small_template.vertices, truth).points.astype(np.float64)
+    )
+    settings = FitSettings(
+        widths=(0.2, 0.01),
+        iterations=(20, 5),
+        control_points=(64, 4),
+        tolerance=0.01,
+        first_step=0.25,
+        reach_factor=2.0,
+    )
+    result = fit_momentum(small_template, target, settings)
+    first, second = result.stages
+    assert second.width == pytest.approx(2.0 * first.relative_distance, rel=1e-12)
+    assert second.relative_distance > first.relative_distance
+    assert result.relative_distance == pytest.approx(first.relative_distance, rel=1e-3)
+    plain = fit_momentum(small_template, target, replace(settings, reach_factor=0.0))
+    assert plain.stages[1].width == 0.01
