@@ -46,8 +46,9 @@ test-fast: install
 test-long: install
 	$(BIN)/python -m pytest -m long --durations=0
 
-# The whole Log* protocol (every species withheld in turn, five random shapes, two remeshed):
-# half an hour on 2 cores; docs/studies/log-fit.md.
+# The whole Log* protocol (every species withheld in turn, five random shapes, two remeshed)
+# alone: 19 min on 2 cores shared with a study (docs/studies/log-fit.md); also part of
+# `make test-long`.
 test-protocol: install
 	$(BIN)/python -m pytest -m protocol tests/shapes/test_log_protocol.py
 

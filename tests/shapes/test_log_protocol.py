@@ -56,7 +56,8 @@ def test_the_unseen_fit_recovers_an_out_of_plane_shape_the_same_twice(small_temp
         f"stage {i + 1}" for i in range(len(first.stages))
     ]
     assert all(s.iterations <= n for s, n in zip(first.stages, settings.iterations, strict=False))
-    assert first.stages[-1].relative_distance == pytest.approx(first.relative_distance, rel=0.05)
+    nearest = min(s.relative_distance for s in first.stages)
+    assert first.relative_distance == pytest.approx(nearest, rel=0.05)
     again = fit_momentum(small_template, target, settings)
     np.testing.assert_array_equal(again.momentum, first.momentum)
 
@@ -122,18 +123,15 @@ def test_withhold_species_must_name_a_species_of_the_library(seeds_dir: Path) ->
     assert result.exit_code == 2 and "no species 'Dandelion'" in result.stderr
 
 
+@pytest.mark.long
 @pytest.mark.protocol
-@pytest.mark.xfail(
-    strict=True,
-    raises=AssertionError,
-    reason="measured (docs/studies/log-fit.json, 17 of the 19 targets): median 0.27 %, but "
-    "seed10 and seed20, each with its species withheld, fit to 2.53 % and 2.31 %, above the "
-    "2 % bar: the stopping rule (the data term down by less than 1 % over 5 iterations) ends "
-    "their later stages while the data term still falls",
-)
 def test_log_protocol_fits_every_target_within_the_bars(seeds_dir: Path) -> None:
     """One seed of every species with its species withheld, five random shapes of the
-    library's energy (two remeshed): median ≤ 1 %, none above 2 % (times: the bench)."""
+    library's energy (two remeshed): median ≤ 1 %, none above 2 % (times: the bench).
+
+    Its 19 fits took 1124 s wall-clock, 886 s of processor time, on 2 cores a study shared
+    (docs/studies/log-fit.json; the slowest 99 s): part of the long suite, and of
+    `make test-protocol` alone."""
     from services.bench.log_fit import log_fit_benchmark
 
     report = log_fit_benchmark(load_library("natural5000", [seeds_dir]))
