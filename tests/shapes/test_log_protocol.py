@@ -131,7 +131,9 @@ def test_log_protocol_fits_every_target_within_the_bars(seeds_dir: Path) -> None
 
     Its 19 fits took 1124 s wall-clock, 886 s of processor time, on 2 cores a study shared
     (docs/studies/log-fit.json; the slowest 99 s): part of the long suite, and of
-    `make test-protocol` alone."""
+    `make test-protocol` alone. A fit is deterministic on one machine, but its path follows
+    the last bits of its sums, which another machine or torch build may round otherwise:
+    the worst target (seed20) fits to 1.64 %, under a bar of 2 %."""
     from services.bench.log_fit import log_fit_benchmark
 
     report = log_fit_benchmark(load_library("natural5000", [seeds_dir]))
