@@ -125,19 +125,42 @@ def test_withhold_species_must_name_a_species_of_the_library(seeds_dir: Path) ->
 
 @pytest.mark.long
 @pytest.mark.protocol
-def test_log_protocol_fits_every_target_within_the_bars(seeds_dir: Path) -> None:
+def test_log_protocol_fits_every_target_within_the_bars(seeds_dir: Path, tmp_path: Path) -> None:
     """One seed of every species with its species withheld, five random shapes of the
     library's energy (two remeshed): median ≤ 1 %, none above 2 % (times: the bench).
 
-    Its 19 fits took 1124 s wall-clock, 886 s of processor time, on 2 cores a study shared
-    (docs/studies/log-fit.json; the slowest 99 s): part of the long suite, and of
-    `make test-protocol` alone. A fit is deterministic on one machine, but its path follows
-    the last bits of its sums, which another machine or torch build may round otherwise:
-    the worst target (seed20) fits to 1.64 %, under a bar of 2 %."""
-    from services.bench.log_fit import log_fit_benchmark
+    Its 19 fits took 1124 s wall-clock, 886 s of processor time, one after the other on 2
+    cores a study shared (docs/studies/log-fit.json; the slowest 99 s). Here they run as two
+    `samara bench log-fit` processes of one thread each, half the targets apiece, as a pool
+    of two workers would fit them: a fit runs about one core's worth, so two at once take
+    about half the wall-clock time, and each fit's arithmetic is that of one thread. A fit
+    is deterministic on one machine, but its path follows the last bits of its sums, which
+    another machine or torch build may round otherwise: the worst target (seed20) fits to
+    1.64 %, under a bar of 2 %."""
+    import os
+    import subprocess
+    import sys
 
-    report = log_fit_benchmark(load_library("natural5000", [seeds_dir]))
-    distances = {r["name"]: r["relative_distance"] for r in report["targets"]}
+    from shared.shapes.log_protocol import protocol_names
+
+    names = protocol_names(load_library("natural5000", [seeds_dir]))
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "SAMARA_CPU_THREADS": "1"}
+    outs = [tmp_path / f"half{i}.json" for i in range(2)]
+    command = [sys.executable, "-m", "cli", "bench", "log-fit", "--json", "--targets"]
+    procs = [
+        subprocess.Popen(
+            [*command, ",".join(half), "--out", str(out)],
+            env=env,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        for half, out in zip((names[0::2], names[1::2]), outs, strict=True)
+    ]
+    errors = [proc.communicate()[1] for proc in procs]
+    assert all(proc.returncode == 0 for proc in procs), errors
+    rows = [row for out in outs for row in json.loads(out.read_text())["targets"]]
+    distances = {r["name"]: r["relative_distance"] for r in rows}
     assert len(distances) == 14 + 5
     assert float(np.median(list(distances.values()))) <= MEDIAN_GOAL, distances
     assert max(distances.values()) <= WORST_GOAL, distances
