@@ -52,6 +52,9 @@ TASK: dict[str, Any] = {
     "optimizer": {"kind": "random", "iterations": ITERATIONS, "probes": PROBES, "seed": 3},
 }
 
+CUT_TRIES = 5
+"""Leases of worker host 1 tried before the test gives up cutting one mid-flight."""
+
 PROBE = """
 import sys, urllib.request
 try:
@@ -243,10 +246,23 @@ def test_a_pool_on_separate_hosts_runs_a_natural_seed_task_through_a_cut_link(
                 None,
             )
 
-        cut = wait_for(leased_by_w1, 300, "a sample leased by worker host 1", every=0.2)
-        time.sleep(1.0)  # into the flight (a fetch, a shoot, then the lattice)
-        cut_at = time.time()
-        hosts.set_link(1, up=False)
+        def cut_mid_flight() -> tuple[SampleRow, float]:
+            """Take worker host 1's link down under a sample it is flying, and when. A
+            flight can end inside the pause before the cut (under a second on a fast core):
+            then nothing was cut, so the link comes back and the next lease is tried."""
+            for _ in range(CUT_TRIES):
+                leased = wait_for(leased_by_w1, 300, "a sample leased by worker host 1", every=0.2)
+                time.sleep(0.1)  # into the flight (a fetch, a shoot, then the lattice)
+                at = time.time()
+                hosts.set_link(1, up=False)
+                with store.reader() as s:
+                    row = samples.get_sample(s, leased.id)
+                if row.status == "running" and (row.worker or "").startswith("w1"):
+                    return leased, at  # w1 can no longer report it: the cut holds a flight
+                hosts.set_link(1, up=True)
+            raise AssertionError(f"every one of {CUT_TRIES} flights of w1 ended before its cut")
+
+        cut, cut_at = cut_mid_flight()
 
         def refown() -> SampleRow | None:
             with store.reader() as s:
