@@ -47,8 +47,10 @@ TASK: dict[str, Any] = {
     "kind": "spin",
     "bases": ["seed00", "seed10", "seed20"],
     "mode": "barycentric",
-    # real flights of natural seeds, a few seconds each on a busy core
-    "simulation": {"grid": 28, "cells_per_unit": 2.0, "steps": 200, "record_every": 50},
+    # real flights of natural seeds, long enough (2 s each on an idle fast core) that work is
+    # left for the cut host when its link comes back, after the lease and the other host's
+    # re-flight
+    "simulation": {"grid": 28, "cells_per_unit": 2.0, "steps": 2000, "record_every": 500},
     "optimizer": {"kind": "random", "iterations": ITERATIONS, "probes": PROBES, "seed": 3},
 }
 
