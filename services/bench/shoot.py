@@ -23,11 +23,6 @@ from shared.shapes.kernels import resolve_backend
 from shared.shapes.library import SeedLibrary
 from shared.shapes.shooting import exp_map
 
-PUBLIC_CODE_SECONDS_5000 = 62.5
-"""The paper's public code, one Exp* of a 5000-vertex seed on a 2-core CPU, in seconds: a
-reference printed beside the cases, not measured by this benchmark nor backed by a committed
-record."""
-
 
 @dataclass(frozen=True)
 class ShootCase:
@@ -97,7 +92,6 @@ def shoot_benchmark(cases: list[ShootCase], backend: str = "auto") -> dict[str, 
             "one-off set-up (native: compile with gcc on a cold cache, else load the cached "
             ".so; keops: formula compilation)"
         ),
-        "public_code_seconds_5000": PUBLIC_CODE_SECONDS_5000,
         "cases": results,
     }
 
