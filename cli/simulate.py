@@ -380,10 +380,13 @@ def fidelity_command(
     prototype: Path | None = typer.Option(None, "--prototype", help=PROTOTYPE_HELP),
     positivity: bool = typer.Option(False, "--positivity", help=POSITIVITY_HELP),
     wall: str | None = typer.Option(None, "--wall", help=WALL_HELP),
+    levels: int = typer.Option(1, "--levels", help=SIMULATE_LEVELS_HELP),
+    level_cells: int | None = typer.Option(None, "--level-cells", help=LEVEL_CELLS_HELP),
     as_json: bool = typer.Option(False, "--json", help="print one JSON object"),
 ) -> None:
     """The 8 base natural seeds released from rest: descent, spin, motion pattern and
-    whether each autorotates (``shared.sim.motion``)."""
+    whether each autorotates (``shared.sim.motion``). Run again into the same ``--out`` with
+    the same lattice, it keeps the seeds already flown and flies the rest."""
     with command_errors():
         from dataclasses import asdict
 
@@ -396,6 +399,8 @@ def fidelity_command(
         spec = SimulationSpec.model_validate(
             {
                 "grid": grid,
+                "levels": levels,
+                "level_cells": level_cells,
                 "steps": steps,
                 "record_every": max(1, min(50, steps // 20)),
                 **mass_fields(mass, prototype),
@@ -411,7 +416,14 @@ def fidelity_command(
         payload = {
             "out": str(out),
             "mass_model": spec.mass_model,
-            "lattice": {"grid": spec.grid, "dx": spec.dx, "dt": spec.dt, "steps": spec.steps},
+            "lattice": {
+                "grid": spec.grid,
+                "levels": spec.levels,
+                "level_cells": spec.level_cells,
+                "dx": spec.dx,
+                "dt": spec.dt,
+                "steps": spec.steps,
+            },
             "positivity": spec.positivity,
             "wall": spec.wall,
             "criteria": asdict(DEFAULT_CRITERIA),

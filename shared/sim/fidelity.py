@@ -102,9 +102,17 @@ def run_fidelity(
     for key in keys:
         library.momentum(key)  # UnknownKey naming the seeds it has
     out.mkdir(parents=True, exist_ok=True)
+    done = _finished_rows(out, spec)
     summaries: list[FlightSummary] = []
     trajectories: dict[str, Trajectory] = {}
     for key in keys:
+        if key in done:  # flown by an earlier run of the same spec into this folder
+            summaries.append(done[key])
+            if (out / f"{key}.npz").exists():
+                trajectories[key] = Trajectory.load_npz(out / f"{key}.npz")
+            if log:
+                log(f"{key}: kept from {out / 'summary.json'}")
+            continue
         try:  # a folded shape, a seed too big for the lattice or a blow-up: a row that says so
             seed = shoot_seed(library, ShapeWeights(weights={key: 1.0}))
             traj = simulate(seed.mesh, seed.nut, InitialCondition(), spec)
@@ -142,6 +150,20 @@ def run_fidelity(
         _write_summary(out, spec, summaries)
         plot_fidelity(trajectories, summaries, out)  # after each seed: partial results stay usable
     return summaries
+
+
+def _finished_rows(out: Path, spec: SimulationSpec) -> dict[str, FlightSummary]:
+    """The rows of ``out/summary.json`` by key where it was written for ``spec``; none where
+    it is absent or holds another spec (a folder reused for another lattice starts over)."""
+    import json
+
+    path = out / "summary.json"
+    if not path.exists():
+        return {}
+    payload = json.loads(path.read_text())
+    if payload.get("spec") != json.loads(json.dumps(spec.model_dump())):
+        return {}
+    return {row["key"]: FlightSummary(**row) for row in payload["seeds"]}
 
 
 def _write_summary(out: Path, spec: SimulationSpec, summaries: list[FlightSummary]) -> None:

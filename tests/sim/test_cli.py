@@ -320,6 +320,48 @@ def test_study_fidelity_keeps_a_row_for_a_seed_that_cannot_fly(tmp_path: Path) -
     assert not typo.exists()  # refused before anything flew
 
 
+def test_study_fidelity_run_again_keeps_the_seeds_already_flown(tmp_path: Path) -> None:
+    out = tmp_path / "fidelity"
+    common = ["study", "fidelity", "--library", "builtin", "--grid", "24", "--out", str(out)]
+    first = runner.invoke(app, [*common, "--steps", "20", "--seeds", "three_wings", "--json"])
+    assert first.exit_code == 0, first.output
+    (flown,) = json.loads(first.stdout)["seeds"]
+    stamp = (out / "three_wings.npz").stat().st_mtime_ns
+    more = ["--steps", "20", "--seeds", "three_wings,five_wings", "--json"]
+    again = runner.invoke(app, [*common, *more])
+    assert again.exit_code == 0, again.output
+    kept, added = json.loads(again.stdout)["seeds"]
+    assert kept == flown and added["key"] == "five_wings"
+    assert "three_wings: kept from" in again.stderr
+    assert (out / "three_wings.npz").stat().st_mtime_ns == stamp  # not flown twice
+    assert [s["key"] for s in json.loads((out / "summary.json").read_text())["seeds"]] == [
+        "three_wings",
+        "five_wings",
+    ]
+    other = runner.invoke(app, [*common, "--steps", "30", "--seeds", "three_wings", "--json"])
+    assert other.exit_code == 0, other.output
+    assert "kept from" not in other.stderr  # another lattice: flown again
+    assert (out / "three_wings.npz").stat().st_mtime_ns != stamp
+
+
+def test_study_fidelity_flies_nested_levels_and_refuses_a_block_that_cannot_hold_a_seed(
+    tmp_path: Path,
+) -> None:
+    common = ["study", "fidelity", "--library", "builtin", "--grid", "24", "--steps", "4"]
+    argv = [*common, "--levels", "2", "--seeds", "five_wings", "--out", str(tmp_path / "a")]
+    tight = runner.invoke(app, [*argv, "--json"])
+    assert tight.exit_code == 0, tight.output
+    (row,) = json.loads(tight.stdout)["seeds"]
+    assert row["pattern"] == "infeasible" and "finest of 2 levels" in row["diverged"]
+    roomy = runner.invoke(app, [*argv, "--level-cells", "16", "--json"])
+    assert roomy.exit_code == 0, roomy.output
+    payload = json.loads(roomy.stdout)
+    assert payload["lattice"]["levels"] == 2 and payload["lattice"]["level_cells"] == 16
+    assert payload["seeds"][0]["pattern"] != "infeasible"
+    bad = runner.invoke(app, [*common, "--levels", "0", "--out", str(tmp_path / "b")])
+    assert bad.exit_code == 2 and "levels" in bad.output
+
+
 def test_simulate_flies_a_prototypes_masses_from_a_file(tmp_path: Path) -> None:
     mesh = tmp_path / "disk.ply"
     save_mesh(flat_disk(1.2), mesh)
