@@ -29,6 +29,9 @@ def bench_log_fit(
         None, "--from", help="fit nothing: merge these saved reports (a,b) into --out/--markdown"
     ),
     backend: str = typer.Option("auto", "--backend", help="auto, native, keops, torch"),
+    workers: int = typer.Option(
+        1, "--workers", help="fit in this many processes of one thread each, as a pool would"
+    ),
     as_json: bool = typer.Option(False, "--json", help="print one JSON object"),
 ) -> None:
     """Log*'s protocol: one seed of every species (its species withheld), five random
@@ -65,7 +68,13 @@ def bench_log_fit(
         lib = load_library(library, settings().library_dirs)
         names = [t.strip() for t in targets.split(",") if t.strip()] if targets else None
         report = log_fit_benchmark(
-            lib, names, backend, on_target=lambda n, i, k: note(f"[{i + 1}/{k}] fitting {n}")
+            lib,
+            names,
+            backend,
+            on_target=lambda n, i, k: note(
+                f"[{i + 1}/{k}] {'fitting' if workers == 1 else 'fitted'} {n}"
+            ),
+            workers=workers,
         )
         report["command"] = command
         if merge and out is not None:

@@ -3,8 +3,10 @@
 species withheld for a library seed), with its distance (the returned momentum's own Exp*
 against the target, both ways, over the target's diagonal) and its time.
 
-Each fit runs in this process on the threads torch is given (``torch.get_num_threads``,
-reported); the figures are the fits' own wall-clock seconds.
+With one worker each fit runs in this process on the threads torch is given
+(``torch.get_num_threads``, reported); with several, each worker is a process of one thread
+that fits one target at a time, as a pool's workers would, and the targets are shared out
+among them. The figures are the fits' own wall-clock seconds either way.
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ import platform
 import statistics
 from collections.abc import Callable
 from dataclasses import replace
+from pathlib import Path
 from typing import Any
 
 from shared.shapes.fit_settings import UNSEEN, FitSettings
@@ -60,9 +63,19 @@ def log_fit_benchmark(
     names: list[str] | None = None,
     backend: str = "auto",
     on_target: Callable[[str, int, int], None] | None = None,
+    workers: int = 1,
 ) -> dict[str, Any]:
-    """Fit the protocol's targets (those in ``names``, or all); the report with its summary."""
+    """Fit the protocol's targets (those in ``names``, or all) in ``workers`` processes; the
+    report with its summary, its rows in the protocol's order. ``on_target(name, index,
+    total)`` is called as each fit starts (one worker) or ends (several)."""
     import torch
+
+    from shared.errors import InvalidInput
+
+    if workers < 1:
+        raise InvalidInput(f"workers must be at least 1, got {workers}")
+    if workers > 1 and library.path is None:
+        raise InvalidInput("fitting in several workers needs a library loaded from a folder")
 
     protocol = protocol_names(library)
     if names:
@@ -75,14 +88,18 @@ def log_fit_benchmark(
             )
     targets = protocol_targets(library, names=names or None)
     settings = replace(UNSEEN, backend=backend)
-    rows = []
-    for index, target in enumerate(targets):
-        if on_target is not None:
-            on_target(target.name, index, len(targets))
-        rows.append(fit_target(library, target, settings))
+    if workers == 1:
+        rows = []
+        for index, target in enumerate(targets):
+            if on_target is not None:
+                on_target(target.name, index, len(targets))
+            rows.append(fit_target(library, target, settings))
+    else:
+        rows = _fit_in_workers(library, targets, settings, workers, on_target)
     return {
         "library": library.name,
-        "threads": torch.get_num_threads(),
+        "workers": workers,
+        "threads": torch.get_num_threads() if workers == 1 else 1,
         "cpus": os.cpu_count(),
         "machine": platform.processor() or platform.machine(),
         "settings": _settings_json(settings),
@@ -90,6 +107,57 @@ def log_fit_benchmark(
         "targets": rows,
         "summary": summarise(rows),
     }
+
+
+_WORKER_LIBRARY: SeedLibrary | None = None
+"""The library a worker process of :func:`_fit_in_workers` loaded at its start."""
+
+
+def _start_worker(folder: str) -> None:
+    """A worker process's start: one thread (set before an OpenMP runtime or torch loads, so
+    each fit's arithmetic is one thread's), then its own copy of the library."""
+    os.environ["OMP_NUM_THREADS"] = "1"
+    from shared.shapes.library import load_library
+    from shared.threads import limit_torch_threads, prefer_passive_waiting
+
+    prefer_passive_waiting()
+    import torch  # noqa: F401  (loaded here so that the cap below reaches it)
+
+    limit_torch_threads(1)
+    global _WORKER_LIBRARY
+    _WORKER_LIBRARY = load_library(Path(folder))
+
+
+def _fit_in_worker(target: ProtocolTarget, settings: FitSettings) -> dict[str, Any]:
+    """One target's row, fitted in a worker process on the library it loaded."""
+    assert _WORKER_LIBRARY is not None  # set by _start_worker
+    return fit_target(_WORKER_LIBRARY, target, settings)
+
+
+def _fit_in_workers(
+    library: SeedLibrary,
+    targets: list[ProtocolTarget],
+    settings: FitSettings,
+    workers: int,
+    on_target: Callable[[str, int, int], None] | None,
+) -> list[dict[str, Any]]:
+    """The rows of ``targets`` fitted by ``workers`` fresh processes (spawned: a fork would
+    carry this process's threads and torch state), in the targets' order."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    context = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(
+        workers, mp_context=context, initializer=_start_worker, initargs=(str(library.path),)
+    ) as pool:
+        futures = {pool.submit(_fit_in_worker, t, settings): i for i, t in enumerate(targets)}
+        rows: list[dict[str, Any] | None] = [None] * len(targets)
+        for done, future in enumerate(as_completed(futures)):
+            index = futures[future]
+            rows[index] = future.result()
+            if on_target is not None:
+                on_target(targets[index].name, done, len(targets))
+    return [row for row in rows if row is not None]
 
 
 def _settings_json(settings: FitSettings) -> dict[str, Any]:

@@ -123,6 +123,21 @@ def test_withhold_species_must_name_a_species_of_the_library(seeds_dir: Path) ->
     assert result.exit_code == 2 and "no species 'Dandelion'" in result.stderr
 
 
+def test_the_log_fit_bench_shares_its_targets_among_worker_processes(tmp_path: Path) -> None:
+    """Two workers of one thread each fit two of the built-in protocol's targets; the report
+    keeps the protocol's order and says how it was fitted. Bad counts are refused."""
+    out = tmp_path / "report.json"
+    argv = ["bench", "log-fit", "--library", "builtin", "--targets", "ribbon,disk_seed"]
+    result = CliRunner().invoke(app, [*argv, "--workers", "2", "--out", str(out), "--json"])
+    assert result.exit_code == 0, result.output
+    report = json.loads(out.read_text())
+    assert (report["workers"], report["threads"]) == (2, 1)
+    assert [r["name"] for r in report["targets"]] == ["disk_seed", "ribbon"]
+    assert all(r["relative_distance"] <= WORST_GOAL for r in report["targets"])
+    refused = CliRunner().invoke(app, [*argv, "--workers", "0"])
+    assert refused.exit_code == 2 and "workers must be at least 1" in refused.output
+
+
 @pytest.mark.long
 @pytest.mark.protocol
 def test_log_protocol_fits_every_target_within_the_bars(seeds_dir: Path, tmp_path: Path) -> None:
@@ -130,36 +145,29 @@ def test_log_protocol_fits_every_target_within_the_bars(seeds_dir: Path, tmp_pat
     library's energy (two remeshed): median ≤ 1 %, none above 2 % (times: the bench).
 
     Its 19 fits took 1124 s wall-clock, 886 s of processor time, one after the other on 2
-    cores a study shared (docs/studies/log-fit.json; the slowest 99 s). Here they run as two
-    `samara bench log-fit` processes of one thread each, half the targets apiece, as a pool
-    of two workers would fit them: a fit runs about one core's worth, so two at once take
-    about half the wall-clock time, and each fit's arithmetic is that of one thread. A fit
-    is deterministic on one machine, but its path follows the last bits of its sums, which
-    another machine or torch build may round otherwise: the worst target (seed20) fits to
-    1.64 %, under a bar of 2 %."""
-    import os
+    cores a study shared (docs/studies/log-fit.json; the slowest 99 s). Here they run in a
+    `samara bench log-fit --workers 2` process, two worker processes of one thread each, as
+    a pool of two workers would fit them: a fit runs about one core's worth, so two at once
+    take about half the wall-clock time, and each fit's arithmetic is that of one thread. A
+    fit is deterministic on one machine, but its path follows the last bits of its sums,
+    which another machine or torch build may round otherwise: the worst target (seed20)
+    fits to 1.64 %, under a bar of 2 %."""
     import subprocess
     import sys
 
     from shared.shapes.log_protocol import protocol_names
 
     names = protocol_names(load_library("natural5000", [seeds_dir]))
-    env = {**os.environ, "OMP_NUM_THREADS": "1", "SAMARA_CPU_THREADS": "1"}
-    outs = [tmp_path / f"half{i}.json" for i in range(2)]
-    command = [sys.executable, "-m", "cli", "bench", "log-fit", "--json", "--targets"]
-    procs = [
-        subprocess.Popen(
-            [*command, ",".join(half), "--out", str(out)],
-            env=env,
-            stdout=subprocess.DEVNULL,
-            stderr=subprocess.PIPE,
-            text=True,
-        )
-        for half, out in zip((names[0::2], names[1::2]), outs, strict=True)
-    ]
-    errors = [proc.communicate()[1] for proc in procs]
-    assert all(proc.returncode == 0 for proc in procs), errors
-    rows = [row for out in outs for row in json.loads(out.read_text())["targets"]]
+    out = tmp_path / "report.json"
+    command = [sys.executable, "-m", "cli", "bench", "log-fit", "--workers", "2", "--json"]
+    done = subprocess.run(
+        [*command, "--out", str(out)], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True
+    )
+    assert done.returncode == 0, done.stderr
+    report = json.loads(out.read_text())
+    assert report["workers"] == 2 and report["threads"] == 1
+    rows = report["targets"]
+    assert [r["name"] for r in rows] == names  # every target, in the protocol's order
     distances = {r["name"]: r["relative_distance"] for r in rows}
     assert len(distances) == 14 + 5
     assert float(np.median(list(distances.values()))) <= MEDIAN_GOAL, distances
