@@ -19,6 +19,7 @@
 #include <stddef.h>
 #include <stdlib.h>
 
+#include "convert.h"
 #include "kernels.h"
 #include "rebuild.h"
 

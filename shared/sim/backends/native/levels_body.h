@@ -5,16 +5,6 @@
 #define LV_CAT(a, b) LV_CAT2(a, b)
 #define LNAME(a) LV_CAT(a, SFX)
 
-/* m += w · (ρ, ρv*) and wp · P of cell c. */
-static inline void LNAME(gather)(const float *s32, const PTYPE *s16, size_t total, size_t c,
-                                 float w, float wp, float p_inv, float *m) {
-    const float r = s32[c];
-    m[0] += w * r;
-    for (int k = 1; k < 4; k++) m[k] += w * r * s32[k * total + c];
-    if (wp != 0.0f)
-        for (int k = 0; k < 6; k++) m[4 + k] += wp * (float)s16[k * total + c] * p_inv;
-}
-
 /* Cell c of a level from m = (ρ, ρv*, P): v* = (ρv*) / ρ + shift, P · ratio. */
 static inline void LNAME(put)(float *d32, PTYPE *d16, size_t total, size_t c, const float *m,
                               const float *shift, float ratio, float p_scale) {
@@ -24,23 +14,61 @@ static inline void LNAME(put)(float *d32, PTYPE *d16, size_t total, size_t c, co
     for (int k = 0; k < 6; k++) d16[k * total + c] = (PTYPE)(m[4 + k] * ratio * p_scale);
 }
 
-/* m += the parent's ρ, ρv* (weights wa, wb of its states a and b) and P (pa, pb) at the
- * point of quadratic weights wx, wy, wz about parent node (px, py, pz) of simulation b. */
-static inline void LNAME(interpolate)(const float *a32, const PTYPE *a16, const float *b32,
-                                      const PTYPE *b16, size_t tc, int b, int nc, int px,
-                                      int py, int pz, const float *wx, const float *wy,
-                                      const float *wz, float wa, float wb, float pa, float pb,
-                                      float p_inv, float *m) {
-    for (int i = 0; i < 3; i++)
-        for (int k = 0; k < 3; k++)
-            for (int l = 0; l < 3; l++) {
-                const float w = wx[i] * wy[k] * wz[l];
-                const size_t c = (((size_t)b * nc + px - 1 + i) * nc + py - 1 + k) * nc + pz - 1 + l;
-                if (wa != 0.0f || pa != 0.0f)
-                    LNAME(gather)(a32, a16, tc, c, w * wa, w * pa, p_inv, m);
-                if (wb != 0.0f || pb != 0.0f)
-                    LNAME(gather)(b32, b16, tc, c, w * wb, w * pb, p_inv, m);
+/* The parent at t + θ on the cube of its nodes that the ghosts' stencils reach, [lo − 2,
+ * lo + K + 2) on each axis (edge e = K + 4): component q (ρ, ρv*, P) of node (x, y, z) of
+ * simulation b at cube[q · ce + ((b · e + x) · e + y) · e + z], ce = B e³; ρ and ρv* mixed
+ * as wa, wb of the parent's states at t (a) and t + 1 (b), P as pa, pb. */
+static void LNAME(parent_cube)(int nb, int nc, const float *a32, const PTYPE *a16,
+                               const float *b32, const PTYPE *b16, int lo, int e, float wa,
+                               float wb, float pa, float pb, float p_inv, float *cube,
+                               int threads) {
+    const size_t tc = (size_t)nb * nc * nc * nc, ce = (size_t)nb * e * e * e;
+    const int rows = nb * e * e;
+#pragma omp parallel num_threads(threads > 0 ? threads : omp_get_max_threads())
+    {
+        float p[6 * e];
+#pragma omp for schedule(static)
+        for (int row = 0; row < rows; row++) {
+            const int b = row / (e * e), x = row / e % e, y = row % e;
+            const size_t src = (((size_t)b * nc + lo - 2 + x) * nc + lo - 2 + y) * nc + lo - 2;
+            float *dst = cube + (size_t)row * e;
+            for (int q = 0; q < 10; q++)
+                for (int z = 0; z < e; z++) dst[q * ce + z] = 0.0f;
+            for (int s = 0; s < 2; s++) {
+                const float w = s ? wb : wa, wp = s ? pb : pa;
+                const float *s32 = s ? b32 : a32;
+                const PTYPE *s16 = s ? b16 : a16;
+                if (w == 0.0f && wp == 0.0f) continue;
+                const float *r = s32 + src;
+                for (int z = 0; z < e; z++) {
+                    const float wr = w * r[z];
+                    dst[z] += wr;
+                    for (int k = 1; k < 4; k++) dst[k * ce + z] += wr * r[k * tc + z];
+                }
+                if (wp == 0.0f) continue;
+                for (int k = 0; k < 6; k++) LNAME(widen)(s16 + k * tc + src, p + k * e, e, p_inv);
+                for (int k = 0; k < 6; k++)
+                    for (int z = 0; z < e; z++) dst[(4 + k) * ce + z] += wp * p[k * e + z];
             }
+        }
+    }
+}
+
+/* r[q · e + Z] (q < comps): plane t (components q · te + Y · e + Z) contracted along Y with
+ * the weights w about node y. */
+static inline void LNAME(contract)(const float *t, size_t te, int e, int y, const float *w,
+                                   int comps, float *r) {
+    for (int q = 0; q < comps; q++) {
+        const float *s = t + q * te + (size_t)(y - 1) * e;
+        for (int z = 0; z < e; z++) r[q * e + z] = w[0] * s[z] + w[1] * s[e + z] + w[2] * s[2 * e + z];
+    }
+}
+
+/* m[q] (q < comps): row r (components q · e + Z) at the point of weights w about node z. */
+static inline void LNAME(point)(const float *r, int e, int z, const float *w, int comps,
+                                float *m) {
+    for (int q = 0; q < comps; q++)
+        m[q] = w[0] * r[q * e + z - 1] + w[1] * r[q * e + z] + w[2] * r[q * e + z + 1];
 }
 
 /* The face ghosts' stress made consistent with the finer level's own velocities (called by
@@ -57,12 +85,12 @@ static inline void LNAME(interpolate)(const float *a32, const PTYPE *a16, const 
  * normal: d is 0 on the ghost layer (it holds the interpolant) and beyond it, so the
  * normal derivative is ± d(inner neighbour) / 2 and the tangential ones vanish; edge and
  * corner ghosts, whose neighbours along every axis are ghosts or beyond, keep the parent's
- * P. (a32, b32) the parent at t and t + 1, mixed as wa, wb (the ghosts' time). */
-static void LNAME(strain_correction)(int nb, int nc, const float *a32, const float *b32,
-                                     float wa, float wb, int nf, int lo, float *f32, PTYPE *f16,
+ * P. near: the parent's interpolant of ρ and ρv* at each face ghost's inner neighbour, at
+ * the ghosts' time (4 floats a ghost, in the order of the rows below), made by the fill. */
+static void LNAME(strain_correction)(int nb, const float *near, int nf, float *f32, PTYPE *f16,
                                      const float *shift, float p_scale, float strain,
                                      int threads) {
-    const size_t tc = (size_t)nb * nc * nc * nc, tf = (size_t)nb * nf * nf * nf;
+    const size_t tf = (size_t)nb * nf * nf * nf;
     const int inner = nf - 2, rows = nb * 6 * inner;
 #pragma omp parallel for schedule(static) num_threads(threads > 0 ? threads : omp_get_max_threads())
     for (int row = 0; row < rows; row++) {
@@ -79,11 +107,7 @@ static void LNAME(strain_correction)(int nb, int nc, const float *a32, const flo
             const size_t g = (((size_t)b * nf + j[0]) * nf + j[1]) * nf + j[2];
             const size_t c1 = (((size_t)b * nf + n1[0]) * nf + n1[1]) * nf + n1[2];
             /* the parent's interpolant of ρ and ρv* at the inner neighbour */
-            float wx[3], wy[3], wz[3], m[10] = {0.0f};
-            const int px = parent_of(n1[0], lo, wx), py = parent_of(n1[1], lo, wy);
-            const int pz = parent_of(n1[2], lo, wz);
-            LNAME(interpolate)(a32, NULL, b32, NULL, tc, b, nc, px, py, pz, wx, wy, wz, wa, wb,
-                               0.0f, 0.0f, 0.0f, m);
+            const float *m = near + ((size_t)row * inner + v - 1) * 4;
             float grad[3]; /* ∂_n d_c */
             for (int k = 0; k < 3; k++)
                 grad[k] = sign * (f32[(k + 1) * tf + c1] - (m[k + 1] / m[0] + shift[3 * b + k]));
@@ -99,68 +123,132 @@ static void LNAME(strain_correction)(int nb, int nc, const float *a32, const flo
     }
 }
 
+/* Where the strain correction keeps the interpolant at inner neighbour (x, y, z) of a face
+ * ghost, within near of simulation b (its rows: face, then u and v as strain_correction
+ * walks them). */
+static inline float *LNAME(near_at)(float *near, int b, int nf, int face, int u, int v) {
+    const int inner = nf - 2;
+    return near + ((((size_t)b * 6 + face) * inner + u - 1) * inner + v - 1) * 4;
+}
+
 /* The ghost layer of a finer level (edge nf, block from parent node lo) from its parent
  * (edge nc) at parent time t + theta: (a32, a16) the parent at t, (b32, b16) at t + 1.
  * every != 0: every node of the finer level, not only its ghosts (a level started from its
  * parent). shift (B, 3): added to v*; ratio: the finer level's P over its parent's; strain:
  * the finer level's P over ρ S at a uniform strain rate S, 2 c_s² (1 − τ_f), for the face
- * ghosts' correction (LNAME(strain_correction); 0: none). */
+ * ghosts' correction (LNAME(strain_correction); 0: none).
+ *
+ * The tensor product of the quadratic weights is applied one axis at a time: the parent at
+ * the ghosts' time on the cube its stencils reach (LNAME(parent_cube)), then for each plane
+ * of the finer level along x that cube contracted along x, each row of ghosts the plane
+ * holds contracted along y, and each ghost along z. Each node is computed by one thread in
+ * a fixed order, so the results do not depend on the thread count. */
 int LNAME(samara_level_ghosts)(int nb, int nc, const float *a32, const PTYPE *a16,
                                const float *b32, const PTYPE *b16, float theta, float theta_p,
                                int nf, int lo, float *f32, PTYPE *f16, float ratio,
                                const float *shift, float p_scale, float strain, int every,
                                int threads) {
-    const size_t tc = (size_t)nb * nc * nc * nc, tf = (size_t)nb * nf * nf * nf;
+    const size_t tf = (size_t)nb * nf * nf * nf;
     const float p_inv = 1.0f / p_scale, wa = 1.0f - theta, wb = theta;
     const float pa = 1.0f - theta_p, pb = theta_p;
-    const int rows = nb * nf * nf;
-#pragma omp parallel for schedule(static) num_threads(threads > 0 ? threads : omp_get_max_threads())
-    for (int row = 0; row < rows; row++) {
-        const int b = row / (nf * nf), jx = (row / nf) % nf, jy = row % nf;
-        /* a row on the shell's faces is all ghosts; inside, only its two ends */
-        const int all = every || jx == 0 || jx == nf - 1 || jy == 0 || jy == nf - 1;
-        float wx[3], wy[3], wz[3];
-        const int px = parent_of(jx, lo, wx), py = parent_of(jy, lo, wy);
-        const size_t row_f = (((size_t)b * nf + jx) * nf + jy) * nf;
-        if (all) {
-            /* a whole row: interpolate across x and y once for each parent z it reaches
-             * (lo − 2 … lo + K + 1), then along z for each node */
-            const int z0 = lo - 2, nz = nf / 2 + 3;
-            float col[nz][10];
-            for (int z = 0; z < nz; z++) {
-                for (int q = 0; q < 10; q++) col[z][q] = 0.0f;
-                for (int i = 0; i < 3; i++)
-                    for (int k = 0; k < 3; k++) {
-                        const float w = wx[i] * wy[k];
-                        const size_t c = (((size_t)b * nc + px - 1 + i) * nc + py - 1 + k) * nc + z0 + z;
-                        if (wa != 0.0f || pa != 0.0f)
-                            LNAME(gather)(a32, a16, tc, c, w * wa, w * pa, p_inv, col[z]);
-                        if (wb != 0.0f || pb != 0.0f)
-                            LNAME(gather)(b32, b16, tc, c, w * wb, w * pb, p_inv, col[z]);
+    const int e = nf / 2 + 3, inner = nf - 2, planes = nb * nf;
+    const size_t ee = (size_t)e * e, ce = (size_t)nb * e * ee;
+    const int correct = strain != 0.0f && !every;
+    float *cube = malloc(10 * ce * sizeof(float));
+    float *near = correct ? malloc((size_t)nb * 6 * inner * inner * 4 * sizeof(float)) : NULL;
+    int failed = cube == NULL || (correct && near == NULL);
+    if (!failed) {
+        LNAME(parent_cube)(nb, nc, a32, a16, b32, b16, lo, e, wa, wb, pa, pb, p_inv, cube,
+                           threads);
+#pragma omp parallel num_threads(threads > 0 ? threads : omp_get_max_threads())
+        {
+            float *t = malloc(10 * ee * sizeof(float)); /* a plane: the cube along x */
+            float r[10 * e];                            /* a row: the plane along y */
+            if (t == NULL) {
+#pragma omp atomic write
+                failed = 1;
+            }
+#pragma omp for schedule(static)
+            for (int plane = 0; plane < planes; plane++) {
+                if (t == NULL) continue;
+                const int b = plane / nf, jx = plane % nf;
+                float wx[3], wy[3], wz[3], m[10];
+                const int px = parent_of(jx, lo, wx) - (lo - 2);
+                for (int q = 0; q < 10; q++) {
+                    const float *s = cube + q * ce + ((size_t)b * e + px - 1) * ee;
+                    float *d = t + q * ee;
+                    for (size_t yz = 0; yz < ee; yz++)
+                        d[yz] = wx[0] * s[yz] + wx[1] * s[ee + yz] + wx[2] * s[2 * ee + yz];
+                }
+                /* a plane on the shell's faces is all ghosts; inside, the rows on its edges
+                 * and the two ends of every other row */
+                const int whole = every || jx == 0 || jx == nf - 1;
+                const int near_x = correct && (jx == 1 || jx == nf - 2);
+                for (int jy = 0; jy < nf; jy++) {
+                    const int py = parent_of(jy, lo, wy) - (lo - 2);
+                    const size_t row_f = (((size_t)b * nf + jx) * nf + jy) * nf;
+                    if (whole || jy == 0 || jy == nf - 1) {
+                        LNAME(contract)(t, ee, e, py, wy, 10, r);
+                        for (int jz = 0; jz < nf; jz++) {
+                            LNAME(point)(r, e, parent_of(jz, lo, wz) - (lo - 2), wz, 10, m);
+                            LNAME(put)(f32, f16, tf, row_f + jz, m, shift + 3 * b, ratio, p_scale);
+                        }
+                        continue;
                     }
+                    const int near_y = correct && (jy == 1 || jy == nf - 2);
+                    LNAME(contract)(t, ee, e, py, wy, near_x || near_y ? 10 : 0, r);
+                    for (int jz = 0; jz < nf; jz += nf - 1) {
+                        const int pz = parent_of(jz, lo, wz) - (lo - 2);
+                        if (near_x || near_y) {
+                            LNAME(point)(r, e, pz, wz, 10, m);
+                        } else {
+                            float rz[30];
+                            for (int q = 0; q < 10; q++)
+                                for (int l = 0; l < 3; l++) {
+                                    const float *s = t + q * ee + (size_t)(py - 1) * e + pz - 1 + l;
+                                    rz[q * 3 + l] = wy[0] * s[0] + wy[1] * s[e] + wy[2] * s[2 * e];
+                                }
+                            LNAME(point)(rz, 3, 1, wz, 10, m);
+                        }
+                        LNAME(put)(f32, f16, tf, row_f + jz, m, shift + 3 * b, ratio, p_scale);
+                    }
+                    if (!correct) continue;
+                    /* the interpolant at the inner neighbours of face ghosts, for the strain
+                     * correction: of the x faces' (this plane next to them), the y faces'
+                     * (this row next to them) and the z faces' (this row's next-to-ends) */
+                    for (int jz = 1; jz <= inner; jz++) {
+                        const int z_near = jz == 1 || jz == nf - 2;
+                        if (!near_x && !near_y && !z_near) continue;
+                        const int pz = parent_of(jz, lo, wz) - (lo - 2);
+                        if (near_x || near_y) {
+                            LNAME(point)(r, e, pz, wz, 4, m);
+                        } else {
+                            float rz[12];
+                            for (int q = 0; q < 4; q++)
+                                for (int l = 0; l < 3; l++) {
+                                    const float *s = t + q * ee + (size_t)(py - 1) * e + pz - 1 + l;
+                                    rz[q * 3 + l] = wy[0] * s[0] + wy[1] * s[e] + wy[2] * s[2 * e];
+                                }
+                            LNAME(point)(rz, 3, 1, wz, 4, m);
+                        }
+                        float *out[3] = {NULL, NULL, NULL};
+                        if (near_x) out[0] = LNAME(near_at)(near, b, nf, jx == 1 ? 0 : 1, jy, jz);
+                        if (near_y) out[1] = LNAME(near_at)(near, b, nf, jy == 1 ? 2 : 3, jz, jx);
+                        if (z_near) out[2] = LNAME(near_at)(near, b, nf, jz == 1 ? 4 : 5, jx, jy);
+                        for (int a = 0; a < 3; a++)
+                            if (out[a] != NULL)
+                                for (int q = 0; q < 4; q++) out[a][q] = m[q];
+                    }
+                }
             }
-            for (int jz = 0; jz < nf; jz++) {
-                const int pz = parent_of(jz, lo, wz) - 1 - z0;
-                float m[10];
-                for (int q = 0; q < 10; q++)
-                    m[q] = wz[0] * col[pz][q] + wz[1] * col[pz + 1][q] + wz[2] * col[pz + 2][q];
-                LNAME(put)(f32, f16, tf, row_f + jz, m, shift + 3 * b, ratio, p_scale);
-            }
-            continue;
+            free(t);
         }
-        /* inside the shell: the two ends of the row only */
-        for (int jz = 0; jz < nf; jz += nf - 1) {
-            const int pz = parent_of(jz, lo, wz);
-            float m[10] = {0.0f};
-            LNAME(interpolate)(a32, a16, b32, b16, tc, b, nc, px, py, pz, wx, wy, wz, wa, wb, pa,
-                               pb, p_inv, m);
-            LNAME(put)(f32, f16, tf, row_f + jz, m, shift + 3 * b, ratio, p_scale);
-        }
+        if (!failed && correct)
+            LNAME(strain_correction)(nb, near, nf, f32, f16, shift, p_scale, strain, threads);
     }
-    if (strain != 0.0f && !every)
-        LNAME(strain_correction)(nb, nc, a32, b32, wa, wb, nf, lo, f32, f16, shift, p_scale,
-                                 strain, threads);
-    return 0;
+    free(cube);
+    free(near);
+    return failed;
 }
 
 /* The K³ covered nodes of a parent (edge nc, block from node lo) from the finer level (edge
@@ -170,7 +258,9 @@ int LNAME(samara_level_ghosts)(int nb, int nc, const float *a32, const PTYPE *a1
  * over the four finer nodes about the parent node on each axis, a filter that removes the
  * finer level's shortest wave (±1 from node to node) and keeps smooth fields to fourth
  * order; order 2: the mean of the 2³ children, which removes it too but damps a smooth
- * field by (kh)²/8 an axis, h the finer spacing (docs/studies/refinement.md). */
+ * field by (kh)²/8 an axis, h the finer spacing (docs/studies/refinement.md). The product
+ * is applied one axis at a time: for each plane of covered parent nodes along x, the finer
+ * level's planes about it contracted along x, then along y, then each node along z. */
 int LNAME(samara_level_restrict)(int nb, int nc, float *c32, PTYPE *c16, int nf, int lo,
                                  const float *f32, const PTYPE *f16, const float *g32,
                                  const PTYPE *g16, float p_mix, float ratio,
@@ -180,29 +270,73 @@ int LNAME(samara_level_restrict)(int nb, int nc, float *c32, PTYPE *c16, int nf,
     const float *W = order == 2 ? W2 : W4;
     const int first = order == 2 ? 1 : 0, last = order == 2 ? 3 : 4;
     const size_t tc = (size_t)nb * nc * nc * nc, tf = (size_t)nb * nf * nf * nf;
-    const int k_cells = (nf - 2) / 2, rows = nb * k_cells * k_cells;
+    const size_t nn = (size_t)nf * nf;
+    const int k_cells = (nf - 2) / 2, rows = nb * k_cells;
     const float p_inv = 1.0f / p_scale;
-#pragma omp parallel for schedule(static) num_threads(threads > 0 ? threads : omp_get_max_threads())
-    for (int row = 0; row < rows; row++) {
-        const int b = row / (k_cells * k_cells), ix = (row / k_cells) % k_cells;
-        const int iy = row % k_cells;
-        for (int iz = 0; iz < k_cells; iz++) {
-            float m[10] = {0.0f};
-            /* node 2i + {0, 1, 2, 3}: the children 2i + 1, 2i + 2 and one beyond each */
-            for (int i = first; i < last; i++)
-                for (int k = first; k < last; k++)
-                    for (int l = first; l < last; l++) {
-                        const size_t f =
-                            (((size_t)b * nf + 2 * ix + i) * nf + 2 * iy + k) * nf + 2 * iz + l;
-                        const float w = W[i] * W[k] * W[l];
-                        LNAME(gather)(f32, f16, tf, f, w, w * (1.0f - p_mix), p_inv, m);
-                        if (p_mix != 0.0f) LNAME(gather)(g32, g16, tf, f, 0.0f, w * p_mix, p_inv, m);
-                    }
-            const size_t c = (((size_t)b * nc + lo + ix) * nc + lo + iy) * nc + lo + iz;
-            LNAME(put)(c32, c16, tc, c, m, shift + 3 * b, ratio, p_scale);
+    (void)g32;
+    int failed = 0;
+#pragma omp parallel num_threads(threads > 0 ? threads : omp_get_max_threads())
+    {
+        float *t = malloc((10 * nn + 10 * (size_t)k_cells * nf + 2 * (size_t)nf) * sizeof(float));
+        if (t == NULL) {
+#pragma omp atomic write
+            failed = 1;
         }
+        float *t2 = t + 10 * nn, *p = t2 + 10 * (size_t)k_cells * nf, *pg = p + nf;
+#pragma omp for schedule(static)
+        for (int row = 0; row < rows; row++) {
+            if (t == NULL) continue;
+            const int b = row / k_cells, ix = row % k_cells;
+            /* along x: the finer planes 2 ix + {0, 1, 2, 3} (its children's two and one
+             * beyond each) */
+            for (size_t i = 0; i < 10 * nn; i++) t[i] = 0.0f;
+            for (int i = first; i < last; i++) {
+                const float w = W[i], wp = w * (1.0f - p_mix), wg = w * p_mix;
+                const size_t plane = ((size_t)b * nf + 2 * ix + i) * nn;
+                const float *r = f32 + plane;
+                for (size_t yz = 0; yz < nn; yz++) {
+                    const float wr = w * r[yz];
+                    t[yz] += wr;
+                    for (int k = 1; k < 4; k++) t[k * nn + yz] += wr * r[k * tf + yz];
+                }
+                for (int k = 0; k < 6; k++)
+                    for (int y = 0; y < nf; y++) {
+                        const size_t at = k * tf + plane + (size_t)y * nf;
+                        float *d = t + (4 + k) * nn + (size_t)y * nf;
+                        LNAME(widen)(f16 + at, p, nf, p_inv);
+                        if (p_mix != 0.0f) {
+                            LNAME(widen)(g16 + at, pg, nf, p_inv);
+                            for (int z = 0; z < nf; z++) d[z] += wp * p[z] + wg * pg[z];
+                        } else {
+                            for (int z = 0; z < nf; z++) d[z] += wp * p[z];
+                        }
+                    }
+            }
+            /* along y */
+            for (int q = 0; q < 10; q++)
+                for (int iy = 0; iy < k_cells; iy++) {
+                    float *d = t2 + ((size_t)q * k_cells + iy) * nf;
+                    const float *s = t + q * nn + (size_t)2 * iy * nf;
+                    for (int z = 0; z < nf; z++) d[z] = 0.0f;
+                    for (int k = first; k < last; k++)
+                        for (int z = 0; z < nf; z++) d[z] += W[k] * s[(size_t)k * nf + z];
+                }
+            /* along z, node by node */
+            for (int iy = 0; iy < k_cells; iy++)
+                for (int iz = 0; iz < k_cells; iz++) {
+                    float m[10];
+                    for (int q = 0; q < 10; q++) {
+                        const float *s = t2 + ((size_t)q * k_cells + iy) * nf + 2 * iz;
+                        m[q] = 0.0f;
+                        for (int l = first; l < last; l++) m[q] += W[l] * s[l];
+                    }
+                    const size_t c = (((size_t)b * nc + lo + ix) * nc + lo + iy) * nc + lo + iz;
+                    LNAME(put)(c32, c16, tc, c, m, shift + 3 * b, ratio, p_scale);
+                }
+        }
+        free(t);
     }
-    return 0;
+    return failed;
 }
 
 /* The ten moments of cell c as rebuild_q takes them: ρ − 1, v*, |v*|², P, P v*, tr P. */
@@ -249,6 +383,7 @@ static inline void LNAME(parent_exchange)(const float *s32, const PTYPE *s16, si
                                           float p_inv, double *acc) {
 #define IN_BLOCK(a, c, d) ((a) >= lo && (a) < lo + k && (c) >= lo && (c) < lo + k && \
                            (d) >= lo && (d) < lo + k)
+#pragma GCC unroll 26
     for (int i = 1; i < 27; i++) {
         const int cx = VEL[i][0], cy = VEL[i][1], cz = VEL[i][2];
         float dev, full;
@@ -272,6 +407,148 @@ static inline void LNAME(parent_exchange)(const float *s32, const PTYPE *s16, si
 #undef IN_BLOCK
 }
 
+/* Cells [z0, z1) of a row of a level (edge n) as rebuild_q takes them, component k of cell
+ * z at dst[k · n + z]: ρ − 1, v*, |v*|², P, P v*, tr P (LNAME(load), a row at a time). The
+ * row starts at cell base and steps by stride: 1 along z, n along y (gathered into tmp, n
+ * values, first). */
+static void LNAME(load_cells)(float *restrict dst, const float *s32, const PTYPE *s16,
+                              size_t total, size_t base, size_t stride, int z0, int z1, int n,
+                              float p_inv, PTYPE *restrict tmp) {
+    const int len = z1 - z0;
+    for (int k = 0; k < 4; k++) {
+        const float *r = s32 + k * total + base;
+        const float off = k == 0 ? 1.0f : 0.0f;
+        for (int z = z0; z < z1; z++) dst[k * n + z] = r[z * stride] - off;
+    }
+    for (int k = 0; k < 6; k++) {
+        const PTYPE *p = s16 + k * total + base + z0 * stride;
+        if (stride != 1) {
+            for (int z = 0; z < len; z++) tmp[z] = p[z * stride];
+            p = tmp;
+        }
+        LNAME(widen)(p, dst + (5 + k) * n + z0, len, p_inv);
+    }
+    const float *vx = dst + n, *vy = dst + 2 * n, *vz = dst + 3 * n;
+    const float *pxx = dst + 5 * n, *pyy = dst + 6 * n, *pzz = dst + 7 * n;
+    const float *pxy = dst + 8 * n, *pxz = dst + 9 * n, *pyz = dst + 10 * n;
+    for (int z = z0; z < z1; z++) {
+        dst[4 * n + z] = vx[z] * vx[z] + vy[z] * vy[z] + vz[z] * vz[z];
+        dst[11 * n + z] = pxx[z] * vx[z] + pxy[z] * vy[z] + pxz[z] * vz[z];
+        dst[12 * n + z] = pxy[z] * vx[z] + pyy[z] * vy[z] + pyz[z] * vz[z];
+        dst[13 * n + z] = pxz[z] * vx[z] + pyz[z] * vy[z] + pzz[z] * vz[z];
+        dst[14 * n + z] = pxx[z] + pyy[z] + pzz[z];
+    }
+}
+
+/* f_i − w_i of velocity c rebuilt from cell z of a row loaded by LNAME(load_cells). */
+static inline __attribute__((always_inline)) float LNAME(rebuilt_at)(const float *m, int n,
+                                                                    int z, int cx, int cy,
+                                                                    int cz) {
+    return rebuild_q(cx, cy, cz, m[z], m[n + z], m[2 * n + z], m[3 * n + z], m[4 * n + z],
+                     m[5 * n + z], m[6 * n + z], m[7 * n + z], m[8 * n + z], m[9 * n + z],
+                     m[10 * n + z], m[11 * n + z], m[12 * n + z], m[13 * n + z],
+                     m[14 * n + z]);
+}
+
+/* acc (4 · n: mass, then momentum, per ghost along the row) += weight · what the finer
+ * level's stream moves along c from ghosts [z0, z1) of the ghost row g into the nodes of
+ * row t it reaches (c's step across the rows), net: node z + along pulls f_c of ghost z
+ * (along: c's step along the rows), which would pull f_−c of that node. Inlined with
+ * constant c, so that the loop along the row is vectorised. */
+static inline __attribute__((always_inline)) void LNAME(link_row)(
+    int cx, int cy, int cz, int along, const float *restrict g, const float *restrict t,
+    int z0, int z1, int n, float weight, double *restrict acc) {
+    const int lo_z = z0 > 1 - along ? z0 : 1 - along;
+    const int hi_z = z1 < n - 1 - along ? z1 : n - 1 - along;
+    const float wc = weight_of(cx, cy, cz);
+    for (int z = lo_z; z < hi_z; z++) {
+        const float din = LNAME(rebuilt_at)(g, n, z, cx, cy, cz);
+        const float dout = LNAME(rebuilt_at)(t, n, z + along, -cx, -cy, -cz);
+        const float fin = din + wc, fout = dout + wc;
+        acc[z] += weight * (din - dout);
+        if (cx) acc[n + z] += weight * cx * (fin + fout);
+        if (cy) acc[2 * n + z] += weight * cy * (fin + fout);
+        if (cz) acc[3 * n + z] += weight * cz * (fin + fout);
+    }
+}
+
+/* LNAME(link_row) for each of the 26 velocities, in the order of VEL, that reach a node of
+ * the finer level (not a ghost) from ghost row (x, y, ·) along z (axis 2) or (x, ·, z)
+ * along y (axis 1; y stands for z): rows, the 3 × 3 rows about the ghost row, index
+ * (cx + 1) · 3 + (cy or cz) + 1, loaded over the cells the links reach. */
+static inline __attribute__((always_inline)) void LNAME(ghost_row_links)(
+    int axis, float *const *rows, int x, int y, int z0, int z1, int n, float weight,
+    double *acc) {
+    const float *g = rows[4];
+#define LV_LINK(cx, cy, cz)                                                                    \
+    {                                                                                          \
+        const int across = axis == 2 ? (cy) : (cz), along = axis == 2 ? (cz) : (cy);           \
+        if (x + (cx) >= 1 && x + (cx) <= n - 2 && y + across >= 1 && y + across <= n - 2)     \
+            LNAME(link_row)(cx, cy, cz, along, g, rows[((cx) + 1) * 3 + across + 1], z0, z1,  \
+                            n, weight, acc);                                                   \
+    }
+    LV_LINK(-1, 0, 0) LV_LINK(0, -1, 0) LV_LINK(0, 0, -1) LV_LINK(0, 0, 1) LV_LINK(0, 1, 0)
+    LV_LINK(1, 0, 0) LV_LINK(-1, -1, 0) LV_LINK(-1, 0, -1) LV_LINK(-1, 0, 1) LV_LINK(-1, 1, 0)
+    LV_LINK(0, -1, -1) LV_LINK(0, -1, 1) LV_LINK(0, 1, -1) LV_LINK(0, 1, 1) LV_LINK(1, -1, 0)
+    LV_LINK(1, 0, -1) LV_LINK(1, 0, 1) LV_LINK(1, 1, 0) LV_LINK(-1, -1, -1) LV_LINK(-1, -1, 1)
+    LV_LINK(-1, 1, -1) LV_LINK(-1, 1, 1) LV_LINK(1, -1, -1) LV_LINK(1, -1, 1) LV_LINK(1, 1, -1)
+    LV_LINK(1, 1, 1)
+#undef LV_LINK
+}
+
+/* sum (S × S × 4, S = K + 2: mass, momentum per parent node (iy, iz) of plane ix of the
+ * shell) += weight · what the finer level's stream (state s, edge n) moved from its ghosts
+ * within those nodes' cells into its own nodes, net: the finer side of samara_level_flux.
+ * The ghosts of a parent node X are its children that exist, node 2(X − lo) + 1 + {0, 1}
+ * on each axis. A plane of them on the shell's faces is all ghosts, taken as rows along z;
+ * inside, the rows along z on its edges, and the z faces' ghosts as rows along y. work: 9
+ * rows of 15 n floats, 4 n doubles, n PTYPE. */
+static void LNAME(finer_exchange)(int b, int n, const float *s32, const PTYPE *s16,
+                                  size_t total, int ix, float weight, float p_inv,
+                                  float *work, double *sum) {
+    const int sn = (n - 2) / 2 + 2;
+    const size_t nn = (size_t)n * n;
+    float *rows[9];
+    for (int r = 0; r < 9; r++) rows[r] = work + (size_t)r * 15 * n;
+    double *acc = (double *)(work + (size_t)9 * 15 * n);
+    PTYPE *tmp = (PTYPE *)(acc + 4 * (size_t)n);
+    for (int a = 0; a < 2; a++) {
+        const int gx = 2 * (ix - 1) + 1 + a;
+        if (gx < 0 || gx >= n) continue;
+        const int face = gx == 0 || gx == n - 1;
+        /* rows along z: every row of a ghost plane, the rows y = 0 and n − 1 of the others */
+        for (int gy = 0; gy < n; gy += face ? 1 : n - 1) {
+            for (int r = 0; r < 9; r++) {
+                const int x = gx + r / 3 - 1, y = gy + r % 3 - 1;
+                if (r == 4 || (x >= 1 && x <= n - 2 && y >= 1 && y <= n - 2))
+                    LNAME(load_cells)(rows[r], s32, s16, total, (((size_t)b * n + x) * n + y) * n,
+                                      1, 0, n, n, p_inv, tmp);
+            }
+            for (int q = 0; q < 4 * n; q++) acc[q] = 0.0;
+            LNAME(ghost_row_links)(2, rows, gx, gy, 0, n, n, weight, acc);
+            double *row = sum + (size_t)((gy + 1) / 2) * sn * 4;
+            for (int z = 0; z < n; z++)
+                for (int q = 0; q < 4; q++) row[4 * ((z + 1) / 2) + q] += acc[q * n + z];
+        }
+        if (face) continue;
+        /* the z faces' ghosts (x, y, 0) and (x, y, n − 1), y in [1, n − 2], as rows along y */
+        for (int gz = 0; gz < n; gz += n - 1) {
+            for (int r = 0; r < 9; r++) {
+                const int x = gx + r / 3 - 1, z = gz + r % 3 - 1;
+                if (r == 4 || (x >= 1 && x <= n - 2 && z >= 1 && z <= n - 2))
+                    LNAME(load_cells)(rows[r], s32, s16, total, ((size_t)b * n + x) * nn + z, n,
+                                      0, n, n, p_inv, tmp);
+            }
+            for (int q = 0; q < 4 * n; q++) acc[q] = 0.0;
+            LNAME(ghost_row_links)(1, rows, gx, gz, 1, n - 1, n, weight, acc);
+            const int iz = (gz + 1) / 2;
+            for (int y = 1; y < n - 1; y++)
+                for (int q = 0; q < 4; q++)
+                    sum[((size_t)((y + 1) / 2) * sn + iz) * 4 + q] += acc[q * n + y];
+        }
+    }
+}
+
 /* The exchange across a finer level's interface, to make it conservative (refluxing):
  * flux (B, S, S, S, 4) float64, S = K + 2, entry (X − lo + 1) for parent node X of the shell
  * around the block (the block's own entries stay 0), mass and momentum in parent cells.
@@ -283,46 +560,45 @@ int LNAME(samara_level_flux)(int nb, int n, const float *s32, const PTYPE *s16, 
                              int lo, int k, float weight, float p_scale, double *flux,
                              int threads) {
     const size_t total = (size_t)nb * n * n * n;
-    const int sn = k + 2, rows = nb * sn * sn;
+    const int sn = k + 2;
+    const size_t plane = (size_t)sn * sn * 4;
     const float p_inv = 1.0f / p_scale;
+    int failed = 0;
+    if (side == 1) {
+        /* a plane of parent nodes along x at a time (LNAME(finer_exchange)) */
+#pragma omp parallel num_threads(threads > 0 ? threads : omp_get_max_threads())
+        {
+            const size_t floats = 9 * 15 * (size_t)n + 8 * (size_t)n + (size_t)n;
+            float *work = malloc(floats * sizeof(float) + plane * sizeof(double));
+            if (work == NULL) {
+#pragma omp atomic write
+                failed = 1;
+            }
+#pragma omp for schedule(static)
+            for (int unit = 0; unit < nb * sn; unit++) {
+                if (work == NULL) continue;
+                const int b = unit / sn, ix = unit % sn;
+                double *sum = (double *)(work + floats);
+                for (size_t q = 0; q < plane; q++) sum[q] = 0.0;
+                LNAME(finer_exchange)(b, n, s32, s16, total, ix, weight, p_inv, work, sum);
+                double *out = flux + ((size_t)b * sn + ix) * plane;
+                for (size_t q = 0; q < plane; q++) out[q] += sum[q];
+            }
+            free(work);
+        }
+        return failed;
+    }
+    const int rows = nb * sn * sn;
 #pragma omp parallel for schedule(static) num_threads(threads > 0 ? threads : omp_get_max_threads())
     for (int row = 0; row < rows; row++) {
         const int b = row / (sn * sn), ix = (row / sn) % sn, iy = row % sn;
         const int inner = ix > 0 && ix < sn - 1 && iy > 0 && iy < sn - 1;
         for (int iz = 0; iz < sn; iz += inner ? sn - 1 : 1) {
             double acc[4] = {0.0, 0.0, 0.0, 0.0};
-            if (side == 0) {
-                LNAME(parent_exchange)(s32, s16, total, n, b, lo - 1 + ix, lo - 1 + iy,
-                                       lo - 1 + iz, lo, k, p_inv, acc);
-                for (int q = 0; q < 4; q++) acc[q] = -acc[q];
-            } else {
-                /* the children of X in the finer level (ghosts all: X is outside the block)
-                 * that exist: node 2(X − lo) + 1 + {0, 1} on each axis, within [0, n) */
-                for (int a = 0; a < 8; a++) {
-                    const int gx = 2 * (ix - 1) + 1 + (a & 1), gy = 2 * (iy - 1) + 1 + (a >> 1 & 1);
-                    const int gz = 2 * (iz - 1) + 1 + (a >> 2 & 1);
-                    if (gx < 0 || gx >= n || gy < 0 || gy >= n || gz < 0 || gz >= n) continue;
-                    const size_t g = (((size_t)b * n + gx) * n + gy) * n + gz;
-                    const LNAME(cell) ghost = LNAME(load)(s32, s16, total, g, p_inv);
-                    for (int i = 1; i < 27; i++) {
-                        const int cx = VEL[i][0], cy = VEL[i][1], cz = VEL[i][2];
-                        const int x = gx + cx, y = gy + cy, z = gz + cz;
-                        if (x < 1 || x > n - 2 || y < 1 || y > n - 2 || z < 1 || z > n - 2)
-                            continue;
-                        /* node x pulls f_i of the ghost; the ghost would pull f_ī of x */
-                        float din, fin, dout, fout;
-                        LNAME(rebuilt)(&ghost, cx, cy, cz, &din, &fin);
-                        LNAME(pull)(s32, s16, total, (((size_t)b * n + x) * n + y) * n + z,
-                                    -cx, -cy, -cz, p_inv, &dout, &fout);
-                        acc[0] += weight * (din - dout);
-                        acc[1] += weight * cx * (fin + fout);
-                        acc[2] += weight * cy * (fin + fout);
-                        acc[3] += weight * cz * (fin + fout);
-                    }
-                }
-            }
+            LNAME(parent_exchange)(s32, s16, total, n, b, lo - 1 + ix, lo - 1 + iy, lo - 1 + iz,
+                                   lo, k, p_inv, acc);
             double *out = flux + (((size_t)b * sn + ix) * sn + iy) * sn * 4 + 4 * (size_t)iz;
-            for (int q = 0; q < 4; q++) out[q] += acc[q];
+            for (int q = 0; q < 4; q++) out[q] -= acc[q];
         }
     }
     return 0;

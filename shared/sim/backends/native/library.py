@@ -86,7 +86,7 @@ LIBRARY = NativeLibrary(
     "sim",
     SOURCE_DIR,
     ("lbm.c", "levels.c", "cut.c"),
-    ("kernels.h", "rebuild.h", "per_type.h", "lbm_body.h", "levels_body.h"),
+    ("kernels.h", "rebuild.h", "convert.h", "per_type.h", "lbm_body.h", "levels_body.h"),
     COMPILE_FLAGS,
     _declare,
 )
