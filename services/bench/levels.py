@@ -15,16 +15,20 @@ from shared.schemas import SimulationSpec
 from shared.sim.backends import Kernels
 
 
-def _seconds_per_step(fluid: Any, steps: int, substeps: int, repeats: int) -> list[float]:
+def _seconds_per_step(
+    fluid: Any, steps: int, substeps: int, repeats: int
+) -> tuple[list[float], list[float]]:
+    """Wall and process CPU seconds per step of each of ``repeats`` runs."""
     for _ in range(2 * substeps):  # first touches of the arrays, outside the timing
         fluid.step()
-    out = []
+    wall, cpu = [], []
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         for _ in range(steps * substeps):
             fluid.step()
-        out.append((time.perf_counter() - t0) / steps)
-    return out
+        wall.append((time.perf_counter() - t0) / steps)
+        cpu.append((time.process_time() - c0) / steps)
+    return wall, cpu
 
 
 def bench_levels(
@@ -38,7 +42,9 @@ def bench_levels(
 ) -> dict[str, object]:
     """Median seconds per level-0 step of the nested air, MLUPS over every level's own cell
     updates, and the same for the uniform lattice of the finest spacing over the whole box
-    (stepping 2ᴸ⁻¹ times per level-0 step): ``time_ratio`` is nested over uniform."""
+    (stepping 2ᴸ⁻¹ times per level-0 step): ``time_ratio`` is nested over uniform. The
+    process's CPU time per step beside each (``cpu_*``; with one thread, what a step costs
+    whatever else the machine runs) and ``cpu_time_ratio``."""
     import numpy as np
 
     from shared.sim.backends import make_fluid
@@ -64,11 +70,12 @@ def bench_levels(
     fine_params[0, 9:12] = center_of(grid * factor)
     uniform.set_params(fine_params)
     uniform.fill_uniform()
-    t_nested = _seconds_per_step(nested, steps, 1, repeats)
-    t_uniform = _seconds_per_step(uniform, max(1, steps // factor), factor, repeats)
+    t_nested, c_nested = _seconds_per_step(nested, steps, 1, repeats)
+    t_uniform, c_uniform = _seconds_per_step(uniform, max(1, steps // factor), factor, repeats)
     updates = nesting.updates_per_step
     uniform_updates = nesting.finest_uniform_updates
     nested_s, uniform_s = statistics.median(t_nested), statistics.median(t_uniform)
+    nested_c, uniform_c = statistics.median(c_nested), statistics.median(c_uniform)
     return {
         "what": "the air alone (no seed): every level's stream-collide and their coupling",
         "grid": grid,
@@ -85,6 +92,11 @@ def bench_levels(
         "uniform_finest_ms_per_step": uniform_s * 1e3,
         "uniform_finest_mlups": uniform_updates / uniform_s / 1e6,
         "time_ratio": nested_s / uniform_s,
+        "cpu_ms_per_step": nested_c * 1e3,
+        "mlups_per_cpu_second": updates / nested_c / 1e6,
+        "uniform_finest_cpu_ms_per_step": uniform_c * 1e3,
+        "uniform_finest_mlups_per_cpu_second": uniform_updates / uniform_c / 1e6,
+        "cpu_time_ratio": nested_c / uniform_c,
         "steps": steps,
         "repeats": repeats,
         "load_average": list(os.getloadavg()),

@@ -411,14 +411,33 @@ static inline void LNAME(parent_exchange)(const float *s32, const PTYPE *s16, si
  * z at dst[k · n + z]: ρ − 1, v*, |v*|², P, P v*, tr P (LNAME(load), a row at a time). The
  * row starts at cell base and steps by stride: 1 along z, n along y (gathered into tmp, n
  * values, first). */
+static inline void LNAME(row_products)(const float *restrict vx, const float *restrict vy,
+                                       const float *restrict vz, const float *restrict p,
+                                       int n, int z0, int z1, float *restrict v2,
+                                       float *restrict q) {
+    const float *pxx = p, *pyy = p + n, *pzz = p + 2 * n, *pxy = p + 3 * n;
+    const float *pxz = p + 4 * n, *pyz = p + 5 * n;
+    for (int z = z0; z < z1; z++) {
+        v2[z] = vx[z] * vx[z] + vy[z] * vy[z] + vz[z] * vz[z];
+        q[z] = pxx[z] * vx[z] + pxy[z] * vy[z] + pxz[z] * vz[z];
+        q[n + z] = pxy[z] * vx[z] + pyy[z] * vy[z] + pyz[z] * vz[z];
+        q[2 * n + z] = pxz[z] * vx[z] + pyz[z] * vy[z] + pzz[z] * vz[z];
+        q[3 * n + z] = pxx[z] + pyy[z] + pzz[z];
+    }
+}
+
 static void LNAME(load_cells)(float *restrict dst, const float *s32, const PTYPE *s16,
                               size_t total, size_t base, size_t stride, int z0, int z1, int n,
                               float p_inv, PTYPE *restrict tmp) {
     const int len = z1 - z0;
     for (int k = 0; k < 4; k++) {
-        const float *r = s32 + k * total + base;
+        const float *restrict r = s32 + k * total + base;
+        float *restrict d = dst + k * n;
         const float off = k == 0 ? 1.0f : 0.0f;
-        for (int z = z0; z < z1; z++) dst[k * n + z] = r[z * stride] - off;
+        if (stride == 1)
+            for (int z = z0; z < z1; z++) d[z] = r[z] - off;
+        else
+            for (int z = z0; z < z1; z++) d[z] = r[z * stride] - off;
     }
     for (int k = 0; k < 6; k++) {
         const PTYPE *p = s16 + k * total + base + z0 * stride;
@@ -428,16 +447,8 @@ static void LNAME(load_cells)(float *restrict dst, const float *s32, const PTYPE
         }
         LNAME(widen)(p, dst + (5 + k) * n + z0, len, p_inv);
     }
-    const float *vx = dst + n, *vy = dst + 2 * n, *vz = dst + 3 * n;
-    const float *pxx = dst + 5 * n, *pyy = dst + 6 * n, *pzz = dst + 7 * n;
-    const float *pxy = dst + 8 * n, *pxz = dst + 9 * n, *pyz = dst + 10 * n;
-    for (int z = z0; z < z1; z++) {
-        dst[4 * n + z] = vx[z] * vx[z] + vy[z] * vy[z] + vz[z] * vz[z];
-        dst[11 * n + z] = pxx[z] * vx[z] + pxy[z] * vy[z] + pxz[z] * vz[z];
-        dst[12 * n + z] = pxy[z] * vx[z] + pyy[z] * vy[z] + pyz[z] * vz[z];
-        dst[13 * n + z] = pxz[z] * vx[z] + pyz[z] * vy[z] + pzz[z] * vz[z];
-        dst[14 * n + z] = pxx[z] + pyy[z] + pzz[z];
-    }
+    LNAME(row_products)(dst + n, dst + 2 * n, dst + 3 * n, dst + 5 * n, n, z0, z1, dst + 4 * n,
+                        dst + 11 * n);
 }
 
 /* f_i − w_i of velocity c rebuilt from cell z of a row loaded by LNAME(load_cells). */
