@@ -277,12 +277,15 @@ int LNAME(samara_level_restrict)(int nb, int nc, float *c32, PTYPE *c16, int nf,
     int failed = 0;
 #pragma omp parallel num_threads(threads > 0 ? threads : omp_get_max_threads())
     {
-        float *t = malloc((10 * nn + 10 * (size_t)k_cells * nf + 2 * (size_t)nf) * sizeof(float));
+        float *t = malloc((10 * nn + 10 * (size_t)k_cells * (nf + 1) + 2 * nn) * sizeof(float));
         if (t == NULL) {
 #pragma omp atomic write
             failed = 1;
         }
-        float *t2 = t + 10 * nn, *p = t2 + 10 * (size_t)k_cells * nf, *pg = p + nf;
+        /* t: the planes along x; t2: and along y; mz: and along z, a row of parent nodes;
+         * p, pg: a plane of one stress component of the finer level's two states */
+        float *t2 = t + 10 * nn, *mz = t2 + 10 * (size_t)k_cells * nf;
+        float *p = mz + 10 * (size_t)k_cells, *pg = p + nn;
 #pragma omp for schedule(static)
         for (int row = 0; row < rows; row++) {
             if (t == NULL) continue;
@@ -299,18 +302,16 @@ int LNAME(samara_level_restrict)(int nb, int nc, float *c32, PTYPE *c16, int nf,
                     t[yz] += wr;
                     for (int k = 1; k < 4; k++) t[k * nn + yz] += wr * r[k * tf + yz];
                 }
-                for (int k = 0; k < 6; k++)
-                    for (int y = 0; y < nf; y++) {
-                        const size_t at = k * tf + plane + (size_t)y * nf;
-                        float *d = t + (4 + k) * nn + (size_t)y * nf;
-                        LNAME(widen)(f16 + at, p, nf, p_inv);
-                        if (p_mix != 0.0f) {
-                            LNAME(widen)(g16 + at, pg, nf, p_inv);
-                            for (int z = 0; z < nf; z++) d[z] += wp * p[z] + wg * pg[z];
-                        } else {
-                            for (int z = 0; z < nf; z++) d[z] += wp * p[z];
-                        }
+                for (int k = 0; k < 6; k++) {
+                    float *d = t + (4 + k) * nn;
+                    LNAME(widen)(f16 + k * tf + plane, p, (int)nn, p_inv);
+                    if (p_mix != 0.0f) {
+                        LNAME(widen)(g16 + k * tf + plane, pg, (int)nn, p_inv);
+                        for (size_t yz = 0; yz < nn; yz++) d[yz] += wp * p[yz] + wg * pg[yz];
+                    } else {
+                        for (size_t yz = 0; yz < nn; yz++) d[yz] += wp * p[yz];
                     }
+                }
             }
             /* along y */
             for (int q = 0; q < 10; q++)
@@ -321,94 +322,30 @@ int LNAME(samara_level_restrict)(int nb, int nc, float *c32, PTYPE *c16, int nf,
                     for (int k = first; k < last; k++)
                         for (int z = 0; z < nf; z++) d[z] += W[k] * s[(size_t)k * nf + z];
                 }
-            /* along z, node by node */
-            for (int iy = 0; iy < k_cells; iy++)
+            /* along z, a row of parent nodes at a time, and each node to the parent */
+            for (int iy = 0; iy < k_cells; iy++) {
+                for (int q = 0; q < 10; q++) {
+                    const float *s = t2 + ((size_t)q * k_cells + iy) * nf;
+                    float *d = mz + (size_t)q * k_cells;
+                    for (int iz = 0; iz < k_cells; iz++) d[iz] = 0.0f;
+                    for (int l = first; l < last; l++)
+                        for (int iz = 0; iz < k_cells; iz++) d[iz] += W[l] * s[2 * iz + l];
+                }
                 for (int iz = 0; iz < k_cells; iz++) {
                     float m[10];
-                    for (int q = 0; q < 10; q++) {
-                        const float *s = t2 + ((size_t)q * k_cells + iy) * nf + 2 * iz;
-                        m[q] = 0.0f;
-                        for (int l = first; l < last; l++) m[q] += W[l] * s[l];
-                    }
+                    for (int q = 0; q < 10; q++) m[q] = mz[(size_t)q * k_cells + iz];
                     const size_t c = (((size_t)b * nc + lo + ix) * nc + lo + iy) * nc + lo + iz;
                     LNAME(put)(c32, c16, tc, c, m, shift + 3 * b, ratio, p_scale);
                 }
+            }
         }
         free(t);
     }
     return failed;
 }
 
-/* The ten moments of cell c as rebuild_q takes them: ρ − 1, v*, |v*|², P, P v*, tr P. */
-typedef struct {
-    float r1, vx, vy, vz, v2, p[6], qx, qy, qz, tr;
-} LNAME(cell);
-
-static inline LNAME(cell) LNAME(load)(const float *s32, const PTYPE *s16, size_t total,
-                                      size_t c, float p_inv) {
-    LNAME(cell) m;
-    for (int k = 0; k < 6; k++) m.p[k] = (float)s16[k * total + c] * p_inv;
-    m.r1 = s32[c] - 1.0f;
-    m.vx = s32[total + c];
-    m.vy = s32[2 * total + c];
-    m.vz = s32[3 * total + c];
-    m.v2 = m.vx * m.vx + m.vy * m.vy + m.vz * m.vz;
-    m.qx = m.p[0] * m.vx + m.p[3] * m.vy + m.p[4] * m.vz;
-    m.qy = m.p[3] * m.vx + m.p[1] * m.vy + m.p[5] * m.vz;
-    m.qz = m.p[4] * m.vx + m.p[5] * m.vy + m.p[2] * m.vz;
-    m.tr = m.p[0] + m.p[1] + m.p[2];
-    return m;
-}
-
-/* f_i − w_i (dev) and f_i (full) of a loaded cell, rebuilt as the streaming rebuilds it. */
-static inline void LNAME(rebuilt)(const LNAME(cell) *m, int cx, int cy, int cz, float *dev,
-                                  float *full) {
-    *dev = rebuild_q(cx, cy, cz, m->r1, m->vx, m->vy, m->vz, m->v2, m->p[0], m->p[1], m->p[2],
-                     m->p[3], m->p[4], m->p[5], m->qx, m->qy, m->qz, m->tr);
-    *full = *dev + weight_of(cx, cy, cz);
-}
-
-/* The same from storage. */
-static inline void LNAME(pull)(const float *s32, const PTYPE *s16, size_t total, size_t c,
-                               int cx, int cy, int cz, float p_inv, float *dev, float *full) {
-    const LNAME(cell) m = LNAME(load)(s32, s16, total, c, p_inv);
-    LNAME(rebuilt)(&m, cx, cy, cz, dev, full);
-}
-
-/* acc (mass, momentum) += what the covered block gained from shell node (b, x, y, z) in
- * this level's stream from state s: the f_i it pulled from the block less those the block
- * pulled from it. */
-static inline void LNAME(parent_exchange)(const float *s32, const PTYPE *s16, size_t total,
-                                          int nc, int b, int x, int y, int z, int lo, int k,
-                                          float p_inv, double *acc) {
-#define IN_BLOCK(a, c, d) ((a) >= lo && (a) < lo + k && (c) >= lo && (c) < lo + k && \
-                           (d) >= lo && (d) < lo + k)
-#pragma GCC unroll 26
-    for (int i = 1; i < 27; i++) {
-        const int cx = VEL[i][0], cy = VEL[i][1], cz = VEL[i][2];
-        float dev, full;
-        if (IN_BLOCK(x + cx, y + cy, z + cz)) { /* the block pulls f_i of this node */
-            LNAME(pull)(s32, s16, total, (((size_t)b * nc + x) * nc + y) * nc + z, cx, cy, cz,
-                        p_inv, &dev, &full);
-            acc[0] += dev;
-            acc[1] += cx * full;
-            acc[2] += cy * full;
-            acc[3] += cz * full;
-        }
-        if (IN_BLOCK(x - cx, y - cy, z - cz)) { /* this node pulls f_i of the block */
-            const size_t c = (((size_t)b * nc + x - cx) * nc + y - cy) * nc + z - cz;
-            LNAME(pull)(s32, s16, total, c, cx, cy, cz, p_inv, &dev, &full);
-            acc[0] -= dev;
-            acc[1] -= cx * full;
-            acc[2] -= cy * full;
-            acc[3] -= cz * full;
-        }
-    }
-#undef IN_BLOCK
-}
-
 /* Cells [z0, z1) of a row of a level (edge n) as rebuild_q takes them, component k of cell
- * z at dst[k · n + z]: ρ − 1, v*, |v*|², P, P v*, tr P (LNAME(load), a row at a time). The
+ * z at dst[k · n + z]: ρ − 1, v*, |v*|², P, P v*, tr P (as the streaming buffers a row). The
  * row starts at cell base and steps by stride: 1 along z, n along y (gathered into tmp, n
  * values, first). */
 static inline void LNAME(row_products)(const float *restrict vx, const float *restrict vy,
@@ -560,6 +497,111 @@ static void LNAME(finer_exchange)(int b, int n, const float *s32, const PTYPE *s
     }
 }
 
+/* acc (4 · n: mass, then momentum, per shell node along the row) += what the block of
+ * parent nodes [blo, bhi) an axis gained along c from the shell nodes [z0, z1) of row x in
+ * the parent's stream, net: the block's node z + along pulls f_c of node z where it is in
+ * the block (into: row x + c is), and node z pulls f_c of the block's node z − along (from:
+ * row s = x − c is). Inlined with constant c, so that the loop along the row is vectorised. */
+static inline __attribute__((always_inline)) void LNAME(parent_link_row)(
+    int cx, int cy, int cz, int along, int into, int from, const float *restrict x,
+    const float *restrict s, int z0, int z1, int blo, int bhi, int n, double *restrict acc) {
+    const float wc = weight_of(cx, cy, cz);
+    if (into) {
+        const int lo_z = z0 > blo - along ? z0 : blo - along;
+        const int hi_z = z1 < bhi - along ? z1 : bhi - along;
+        for (int z = lo_z; z < hi_z; z++) {
+            const float dev = LNAME(rebuilt_at)(x, n, z, cx, cy, cz), full = dev + wc;
+            acc[z] += dev;
+            if (cx) acc[n + z] += cx * full;
+            if (cy) acc[2 * n + z] += cy * full;
+            if (cz) acc[3 * n + z] += cz * full;
+        }
+    }
+    if (from) {
+        const int lo_z = z0 > blo + along ? z0 : blo + along;
+        const int hi_z = z1 < bhi + along ? z1 : bhi + along;
+        for (int z = lo_z; z < hi_z; z++) {
+            const float dev = LNAME(rebuilt_at)(s, n, z - along, cx, cy, cz), full = dev + wc;
+            acc[z] -= dev;
+            if (cx) acc[n + z] -= cx * full;
+            if (cy) acc[2 * n + z] -= cy * full;
+            if (cz) acc[3 * n + z] -= cz * full;
+        }
+    }
+}
+
+/* LNAME(parent_link_row) for each of the 26 velocities in the order of VEL, for shell row
+ * (x, y, ·) along z (axis 2) or (x, ·, z) along y (axis 1; y stands for z); rows: the 3 × 3
+ * rows about it, index (dx + 1) · 3 + dy + 1, loaded where they cross the block. */
+static inline __attribute__((always_inline)) void LNAME(parent_row_links)(
+    int axis, float *const *rows, int x, int y, int z0, int z1, int blo, int bhi, int n,
+    double *acc) {
+#define LV_IN(a) ((a) >= blo && (a) < bhi)
+#define LV_LINK(cx, cy, cz)                                                                    \
+    {                                                                                          \
+        const int across = axis == 2 ? (cy) : (cz), along = axis == 2 ? (cz) : (cy);           \
+        const int into = LV_IN(x + (cx)) && LV_IN(y + across);                                 \
+        const int from = LV_IN(x - (cx)) && LV_IN(y - across);                                 \
+        if (into || from)                                                                      \
+            LNAME(parent_link_row)(cx, cy, cz, along, into, from, rows[4],                     \
+                                   rows[(1 - (cx)) * 3 + 1 - across], z0, z1, blo, bhi, n,     \
+                                   acc);                                                       \
+    }
+    LV_LINK(-1, 0, 0) LV_LINK(0, -1, 0) LV_LINK(0, 0, -1) LV_LINK(0, 0, 1) LV_LINK(0, 1, 0)
+    LV_LINK(1, 0, 0) LV_LINK(-1, -1, 0) LV_LINK(-1, 0, -1) LV_LINK(-1, 0, 1) LV_LINK(-1, 1, 0)
+    LV_LINK(0, -1, -1) LV_LINK(0, -1, 1) LV_LINK(0, 1, -1) LV_LINK(0, 1, 1) LV_LINK(1, -1, 0)
+    LV_LINK(1, 0, -1) LV_LINK(1, 0, 1) LV_LINK(1, 1, 0) LV_LINK(-1, -1, -1) LV_LINK(-1, -1, 1)
+    LV_LINK(-1, 1, -1) LV_LINK(-1, 1, 1) LV_LINK(1, -1, -1) LV_LINK(1, -1, 1) LV_LINK(1, 1, -1)
+    LV_LINK(1, 1, 1)
+#undef LV_LINK
+#undef LV_IN
+}
+
+/* sum (S × S × 4, S = K + 2: mass, momentum per shell node (iy, iz) of plane ix) += what
+ * the covered block [lo, lo + K) gained from those nodes in the parent's stream from state
+ * s (edge n), net: the parent side of samara_level_flux, a plane of the shell at a time.
+ * Its face planes are all shell, taken as rows along z; the others hold the rows along z
+ * on their edges and the z faces' nodes, taken as rows along y. work as LNAME(finer_exchange)'s. */
+static void LNAME(parent_exchange)(int b, int n, const float *s32, const PTYPE *s16,
+                                   size_t total, int lo, int k, int ix, float p_inv,
+                                   float *work, double *sum) {
+    const int sn = k + 2, x = lo - 1 + ix, face = ix == 0 || ix == sn - 1;
+    const size_t nn = (size_t)n * n;
+    float *rows[9];
+    for (int r = 0; r < 9; r++) rows[r] = work + (size_t)r * 15 * n;
+    double *acc = (double *)(work + (size_t)9 * 15 * n);
+    PTYPE *tmp = (PTYPE *)(acc + 4 * (size_t)n);
+#define LV_IN(a) ((a) >= lo && (a) < lo + k)
+    for (int iy = 0; iy < sn; iy += face ? 1 : sn - 1) {
+        const int y = lo - 1 + iy;
+        for (int r = 0; r < 9; r++)
+            if (r == 4 || (LV_IN(x + r / 3 - 1) && LV_IN(y + r % 3 - 1)))
+                LNAME(load_cells)(rows[r], s32, s16, total,
+                                  (((size_t)b * n + x + r / 3 - 1) * n + y + r % 3 - 1) * n, 1,
+                                  lo - 2, lo + k + 2, n, p_inv, tmp);
+        for (int q = 0; q < 4 * n; q++) acc[q] = 0.0;
+        LNAME(parent_row_links)(2, rows, x, y, lo - 1, lo + k + 1, lo, lo + k, n, acc);
+        for (int iz = 0; iz < sn; iz++)
+            for (int q = 0; q < 4; q++)
+                sum[((size_t)iy * sn + iz) * 4 + q] += acc[q * n + lo - 1 + iz];
+    }
+    if (!face)
+        for (int iz = 0; iz < sn; iz += sn - 1) {
+            const int z = lo - 1 + iz;
+            for (int r = 0; r < 9; r++)
+                if (r == 4 || (LV_IN(x + r / 3 - 1) && LV_IN(z + r % 3 - 1)))
+                    LNAME(load_cells)(rows[r], s32, s16, total,
+                                      ((size_t)b * n + x + r / 3 - 1) * nn + z + r % 3 - 1, n,
+                                      lo - 1, lo + k + 1, n, p_inv, tmp);
+            for (int q = 0; q < 4 * n; q++) acc[q] = 0.0;
+            LNAME(parent_row_links)(1, rows, x, z, lo, lo + k, lo, lo + k, n, acc);
+            for (int iy = 1; iy < sn - 1; iy++)
+                for (int q = 0; q < 4; q++)
+                    sum[((size_t)iy * sn + iz) * 4 + q] += acc[q * n + lo - 1 + iy];
+        }
+#undef LV_IN
+}
+
 /* The exchange across a finer level's interface, to make it conservative (refluxing):
  * flux (B, S, S, S, 4) float64, S = K + 2, entry (X − lo + 1) for parent node X of the shell
  * around the block (the block's own entries stay 0), mass and momentum in parent cells.
@@ -575,44 +617,33 @@ int LNAME(samara_level_flux)(int nb, int n, const float *s32, const PTYPE *s16, 
     const size_t plane = (size_t)sn * sn * 4;
     const float p_inv = 1.0f / p_scale;
     int failed = 0;
-    if (side == 1) {
-        /* a plane of parent nodes along x at a time (LNAME(finer_exchange)) */
+    /* a plane of parent nodes along x at a time (LNAME(parent_exchange), LNAME(finer_exchange)) */
 #pragma omp parallel num_threads(threads > 0 ? threads : omp_get_max_threads())
-        {
-            const size_t floats = 9 * 15 * (size_t)n + 8 * (size_t)n + (size_t)n;
-            float *work = malloc(floats * sizeof(float) + plane * sizeof(double));
-            if (work == NULL) {
+    {
+        const size_t floats = 9 * 15 * (size_t)n + 8 * (size_t)n + (size_t)n;
+        float *work = malloc(floats * sizeof(float) + plane * sizeof(double));
+        if (work == NULL) {
 #pragma omp atomic write
-                failed = 1;
-            }
+            failed = 1;
+        }
 #pragma omp for schedule(static)
-            for (int unit = 0; unit < nb * sn; unit++) {
-                if (work == NULL) continue;
-                const int b = unit / sn, ix = unit % sn;
-                double *sum = (double *)(work + floats);
-                for (size_t q = 0; q < plane; q++) sum[q] = 0.0;
+        for (int unit = 0; unit < nb * sn; unit++) {
+            if (work == NULL) continue;
+            const int b = unit / sn, ix = unit % sn;
+            double *sum = (double *)(work + floats);
+            for (size_t q = 0; q < plane; q++) sum[q] = 0.0;
+            double *out = flux + ((size_t)b * sn + ix) * plane;
+            if (side == 0) {
+                LNAME(parent_exchange)(b, n, s32, s16, total, lo, k, ix, p_inv, work, sum);
+                for (size_t q = 0; q < plane; q++) out[q] -= sum[q];
+            } else {
                 LNAME(finer_exchange)(b, n, s32, s16, total, ix, weight, p_inv, work, sum);
-                double *out = flux + ((size_t)b * sn + ix) * plane;
                 for (size_t q = 0; q < plane; q++) out[q] += sum[q];
             }
-            free(work);
         }
-        return failed;
+        free(work);
     }
-    const int rows = nb * sn * sn;
-#pragma omp parallel for schedule(static) num_threads(threads > 0 ? threads : omp_get_max_threads())
-    for (int row = 0; row < rows; row++) {
-        const int b = row / (sn * sn), ix = (row / sn) % sn, iy = row % sn;
-        const int inner = ix > 0 && ix < sn - 1 && iy > 0 && iy < sn - 1;
-        for (int iz = 0; iz < sn; iz += inner ? sn - 1 : 1) {
-            double acc[4] = {0.0, 0.0, 0.0, 0.0};
-            LNAME(parent_exchange)(s32, s16, total, n, b, lo - 1 + ix, lo - 1 + iy, lo - 1 + iz,
-                                   lo, k, p_inv, acc);
-            double *out = flux + (((size_t)b * sn + ix) * sn + iy) * sn * 4 + 4 * (size_t)iz;
-            for (int q = 0; q < 4; q++) out[q] -= acc[q];
-        }
-    }
-    return 0;
+    return failed;
 }
 
 #undef LNAME
