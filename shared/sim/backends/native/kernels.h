@@ -51,6 +51,7 @@ int samara_level_flux_f32(int nb, int n, const float *s32, const float *s16, int
                           int k, float weight, float p_scale, double *flux, int threads);
 int samara_level_reflux(int nb, int nc, float *c32, int lo, int k, const double *corr,
                         double *applied, int threads);
+int samara_level_flux_sum(int nb, int k, double *flux, double *sum);
 
 /* The cut-link kernel's buffers, kept from call to call (samara_cut_work_new/free). */
 typedef struct samara_cut_work samara_cut_work;

@@ -82,3 +82,26 @@ int samara_level_reflux(int nb, int nc, float *c32, int lo, int k, const double 
     free(took);
     return 0;
 }
+
+/* sum (B, 4) = flux (samara_level_flux's, (B, S, S, S, 4), S = K + 2) summed over the shell
+ * around the block, its nodes in order, and those entries cleared for the next step (the
+ * block's own stay 0). */
+int samara_level_flux_sum(int nb, int k, double *flux, double *sum) {
+    const int sn = k + 2;
+    for (int b = 0; b < nb; b++) {
+        double acc[4] = {0.0, 0.0, 0.0, 0.0};
+        for (int ix = 0; ix < sn; ix++)
+            for (int iy = 0; iy < sn; iy++) {
+                const int inner = ix > 0 && ix < sn - 1 && iy > 0 && iy < sn - 1;
+                for (int iz = 0; iz < sn; iz += inner ? sn - 1 : 1) {
+                    double *f = flux + ((((size_t)b * sn + ix) * sn + iy) * sn + iz) * 4;
+                    for (int q = 0; q < 4; q++) {
+                        acc[q] += f[q];
+                        f[q] = 0.0;
+                    }
+                }
+            }
+        for (int q = 0; q < 4; q++) sum[4 * b + q] = acc[q];
+    }
+    return 0;
+}

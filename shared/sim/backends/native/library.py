@@ -57,6 +57,7 @@ def _declare(lib: ctypes.CDLL) -> None:
         fn.argtypes += [_i32, _f32, _f32, _i32, _f32, _i32, _i32, _ptr]
         fn.restype = _i32
     lib.samara_level_reflux.argtypes = [_i32, _i32, _ptr, _i32, _i32, _ptr, _ptr, _i32]
+    lib.samara_level_flux_sum.argtypes = [_i32, _i32, _ptr, _ptr]
     lib.samara_lbm_health.argtypes = [_i32, _i32, _ptr, _ptr]
     lib.samara_lbm_velocity.argtypes = [_i32, _ptr]
     lib.samara_cut_links.argtypes = [_i32, _i32, _ptr, _ptr, _ptr, _ptr, _ptr, _i32, _ptr]
@@ -235,12 +236,13 @@ class CouplingArgs:
         self._restrict = getattr(lib, f"samara_level_restrict_{coarse.sfx}")
         self._flux = getattr(lib, f"samara_level_flux_{coarse.sfx}")
         self._reflux = lib.samara_level_reflux
+        self._flux_sum = lib.samara_level_flux_sum
         shell = self.cells + 2
         self.flux = np.zeros((coarse.batch, shell, shell, shell, 4), np.float64)
         """The interface's exchange of one parent step, per parent node around the block
         (``levels.c``: samara_level_flux)."""
-        self._corr, self._applied, self._carry = (
-            np.zeros((coarse.batch, 4), np.float64) for _ in range(3)
+        self._sum, self._corr, self._applied, self._carry = (
+            np.zeros((coarse.batch, 4), np.float64) for _ in range(4)
         )
 
     def _state(self, args: LatticeArgs, arrays: LevelArrays) -> tuple[int, int]:
@@ -342,9 +344,13 @@ class CouplingArgs:
         level takes in."""
         c = self.coarse
         shell = (self.cells + 2) ** 3 - self.cells**3
+        sums = self._flux_sum(
+            c.batch, self.cells, _p(self.flux, np.float64), _p(self._sum, np.float64)
+        )
+        _ok(sums, "level flux sum")  # flux is clear for the next step
         # what float32 could not take last time comes first (ρ ≈ 1 holds 10⁻⁷ a node: the
         # same rounding of the same small correction everywhere would add up)
-        want = self.flux.sum(axis=(1, 2, 3)) + self._carry
+        want = self._sum + self._carry
         self._corr[...] = want / shell
         status = self._reflux(
             c.batch,
@@ -358,7 +364,6 @@ class CouplingArgs:
         )
         _ok(status, "level reflux")
         self._carry[...] = want - self._applied
-        self.flux[...] = 0.0
 
 
 class CutArgs:
