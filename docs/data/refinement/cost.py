@@ -163,5 +163,6 @@ def main() -> dict[str, Any]:
 
 
 if __name__ == "__main__":
+    os.environ.setdefault("OMP_NUM_THREADS", "1")  # before numpy: its BLAS on one thread too
     json.dump(main(), sys.stdout, indent=1)
     print()
