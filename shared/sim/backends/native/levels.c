@@ -36,6 +36,14 @@ static inline int parent_of(int j, int lo, float *w) {
     return x;
 }
 
+/* The 26 moving velocities of VEL, in its order, each written out for F(cx, cy, cz): the
+ * exchange's loops along rows are inlined once a velocity, with the velocity a constant. */
+#define MOVING_VELOCITIES(F)                                                                   \
+    F(-1, 0, 0) F(0, -1, 0) F(0, 0, -1) F(0, 0, 1) F(0, 1, 0) F(1, 0, 0) F(-1, -1, 0)          \
+    F(-1, 0, -1) F(-1, 0, 1) F(-1, 1, 0) F(0, -1, -1) F(0, -1, 1) F(0, 1, -1) F(0, 1, 1)       \
+    F(1, -1, 0) F(1, 0, -1) F(1, 0, 1) F(1, 1, 0) F(-1, -1, -1) F(-1, -1, 1) F(-1, 1, -1)      \
+    F(-1, 1, 1) F(1, -1, -1) F(1, -1, 1) F(1, 1, -1) F(1, 1, 1)
+
 #define BODY "levels_body.h"
 #include "per_type.h"
 

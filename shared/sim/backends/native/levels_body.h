@@ -71,6 +71,25 @@ static inline void LNAME(point)(const float *r, int e, int z, const float *w, in
         m[q] = w[0] * r[q * e + z - 1] + w[1] * r[q * e + z] + w[2] * r[q * e + z + 1];
 }
 
+/* m[q] (q < comps): plane t (as LNAME(contract) takes it) at the point of weights wy about
+ * row y and wz about node z; from r, the plane contracted along y about y, where it is
+ * made (not NULL). */
+static inline void LNAME(plane_point)(const float *t, size_t te, int e, const float *r, int y,
+                                      const float *wy, int z, const float *wz, int comps,
+                                      float *m) {
+    if (r != NULL) {
+        LNAME(point)(r, e, z, wz, comps, m);
+        return;
+    }
+    float rz[30];
+    for (int q = 0; q < comps; q++)
+        for (int l = 0; l < 3; l++) {
+            const float *s = t + q * te + (size_t)(y - 1) * e + z - 1 + l;
+            rz[q * 3 + l] = wy[0] * s[0] + wy[1] * s[e] + wy[2] * s[2 * e];
+        }
+    LNAME(point)(rz, 3, 1, wz, comps, m);
+}
+
 /* The face ghosts' stress made consistent with the finer level's own velocities (called by
  * samara_level_ghosts once the ghosts hold the parent's ρ, v*, P). At τ near ½ the stored
  * stress P ≈ ρ c_s² S is almost all the part that cancels the streaming's own diffusion,
@@ -199,17 +218,8 @@ int LNAME(samara_level_ghosts)(int nb, int nc, const float *a32, const PTYPE *a1
                     LNAME(contract)(t, ee, e, py, wy, near_x || near_y ? 10 : 0, r);
                     for (int jz = 0; jz < nf; jz += nf - 1) {
                         const int pz = parent_of(jz, lo, wz) - (lo - 2);
-                        if (near_x || near_y) {
-                            LNAME(point)(r, e, pz, wz, 10, m);
-                        } else {
-                            float rz[30];
-                            for (int q = 0; q < 10; q++)
-                                for (int l = 0; l < 3; l++) {
-                                    const float *s = t + q * ee + (size_t)(py - 1) * e + pz - 1 + l;
-                                    rz[q * 3 + l] = wy[0] * s[0] + wy[1] * s[e] + wy[2] * s[2 * e];
-                                }
-                            LNAME(point)(rz, 3, 1, wz, 10, m);
-                        }
+                        LNAME(plane_point)(t, ee, e, near_x || near_y ? r : NULL, py, wy, pz, wz,
+                                           10, m);
                         LNAME(put)(f32, f16, tf, row_f + jz, m, shift + 3 * b, ratio, p_scale);
                     }
                     if (!correct) continue;
@@ -220,17 +230,8 @@ int LNAME(samara_level_ghosts)(int nb, int nc, const float *a32, const PTYPE *a1
                         const int z_near = jz == 1 || jz == nf - 2;
                         if (!near_x && !near_y && !z_near) continue;
                         const int pz = parent_of(jz, lo, wz) - (lo - 2);
-                        if (near_x || near_y) {
-                            LNAME(point)(r, e, pz, wz, 4, m);
-                        } else {
-                            float rz[12];
-                            for (int q = 0; q < 4; q++)
-                                for (int l = 0; l < 3; l++) {
-                                    const float *s = t + q * ee + (size_t)(py - 1) * e + pz - 1 + l;
-                                    rz[q * 3 + l] = wy[0] * s[0] + wy[1] * s[e] + wy[2] * s[2 * e];
-                                }
-                            LNAME(point)(rz, 3, 1, wz, 4, m);
-                        }
+                        LNAME(plane_point)(t, ee, e, near_x || near_y ? r : NULL, py, wy, pz, wz,
+                                           4, m);
                         float *out[3] = {NULL, NULL, NULL};
                         if (near_x) out[0] = LNAME(near_at)(near, b, nf, jx == 1 ? 0 : 1, jy, jz);
                         if (near_y) out[1] = LNAME(near_at)(near, b, nf, jy == 1 ? 2 : 3, jz, jx);
@@ -435,12 +436,7 @@ static inline __attribute__((always_inline)) void LNAME(ghost_row_links)(
             LNAME(link_row)(cx, cy, cz, along, g, rows[((cx) + 1) * 3 + across + 1], z0, z1,  \
                             n, weight, acc);                                                   \
     }
-    LV_LINK(-1, 0, 0) LV_LINK(0, -1, 0) LV_LINK(0, 0, -1) LV_LINK(0, 0, 1) LV_LINK(0, 1, 0)
-    LV_LINK(1, 0, 0) LV_LINK(-1, -1, 0) LV_LINK(-1, 0, -1) LV_LINK(-1, 0, 1) LV_LINK(-1, 1, 0)
-    LV_LINK(0, -1, -1) LV_LINK(0, -1, 1) LV_LINK(0, 1, -1) LV_LINK(0, 1, 1) LV_LINK(1, -1, 0)
-    LV_LINK(1, 0, -1) LV_LINK(1, 0, 1) LV_LINK(1, 1, 0) LV_LINK(-1, -1, -1) LV_LINK(-1, -1, 1)
-    LV_LINK(-1, 1, -1) LV_LINK(-1, 1, 1) LV_LINK(1, -1, -1) LV_LINK(1, -1, 1) LV_LINK(1, 1, -1)
-    LV_LINK(1, 1, 1)
+    MOVING_VELOCITIES(LV_LINK)
 #undef LV_LINK
 }
 
@@ -547,12 +543,7 @@ static inline __attribute__((always_inline)) void LNAME(parent_row_links)(
                                    rows[(1 - (cx)) * 3 + 1 - across], z0, z1, blo, bhi, n,     \
                                    acc);                                                       \
     }
-    LV_LINK(-1, 0, 0) LV_LINK(0, -1, 0) LV_LINK(0, 0, -1) LV_LINK(0, 0, 1) LV_LINK(0, 1, 0)
-    LV_LINK(1, 0, 0) LV_LINK(-1, -1, 0) LV_LINK(-1, 0, -1) LV_LINK(-1, 0, 1) LV_LINK(-1, 1, 0)
-    LV_LINK(0, -1, -1) LV_LINK(0, -1, 1) LV_LINK(0, 1, -1) LV_LINK(0, 1, 1) LV_LINK(1, -1, 0)
-    LV_LINK(1, 0, -1) LV_LINK(1, 0, 1) LV_LINK(1, 1, 0) LV_LINK(-1, -1, -1) LV_LINK(-1, -1, 1)
-    LV_LINK(-1, 1, -1) LV_LINK(-1, 1, 1) LV_LINK(1, -1, -1) LV_LINK(1, -1, 1) LV_LINK(1, 1, -1)
-    LV_LINK(1, 1, 1)
+    MOVING_VELOCITIES(LV_LINK)
 #undef LV_LINK
 #undef LV_IN
 }
