@@ -12,23 +12,29 @@ runs) and the load average at each round. One JSON object:
     SAMARA_CPU_THREADS=1 PYTHONPATH=. .venv/bin/python docs/data/refinement/cost.py \\
         > docs/data/refinement/cost.json
 
-(about 4 minutes on an idle 2-core machine). ``ROUNDS`` and the step counts below set its
+(about 4 minutes on a 2-core machine under a load of 5 to 10). ``ROUNDS`` and the step counts below set its
 length; the library is looked for at ``../shared/seeds/natural5000``, as the tests look
-for it.
+for it. ``--baseline DIR`` (a checkout of an earlier commit, e.g. a ``git worktree``) also
+times, in the same rounds, that checkout's ``samara bench lbm --levels 2`` and its 2-level
+flight (``samara simulate``, the flight's own wall time as its diagnostics give it), run
+with this checkout's environment: what a change of the kernels bought, on the same load.
 """
 
 from __future__ import annotations
 
+import argparse
 import json
 import os
 import platform
 import statistics
+import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 from typing import Any
 
-ROUNDS = 5
+ROUNDS = 4
 AIR = ({"levels": 2, "steps": 100}, {"levels": 3, "steps": 12})
 """The air alone on 41³ with the default blocks: level-0 steps a run."""
 LIBRARY = Path("../shared/seeds/natural5000")
@@ -78,7 +84,11 @@ def flight(case: dict[str, Any]) -> dict[str, Any]:
     )
     t0, c0 = time.perf_counter(), time.process_time()
     traj = simulate(
-        seed.mesh, seed.nut, InitialCondition(), spec, options=RunOptions(threads=1, kernels="native")
+        seed.mesh,
+        seed.nut,
+        InitialCondition(),
+        spec,
+        options=RunOptions(threads=1, kernels="native"),
     )
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     d = traj.diagnostics
@@ -95,13 +105,52 @@ def flight(case: dict[str, Any]) -> dict[str, Any]:
     }
 
 
+def baseline(tree: Path) -> dict[str, Any]:
+    """The air at 2 levels and the 2-level flight on the checkout at ``tree``, each in a
+    process of its own."""
+    env = {**os.environ, "PYTHONPATH": str(tree), "SAMARA_CPU_THREADS": "1"}
+    run = [sys.executable, "-c", "import sys, cli; sys.argv[0] = 'samara'; cli.main()"]
+    a = AIR[0]
+    air_args = ["bench", "lbm", "--levels", "2", "--grid", "41", "--steps", str(a["steps"])]
+    air_out = subprocess.run(
+        [*run, *air_args, "--repeats", "1", "--json"],
+        cwd=tree,
+        env=env,
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    case = FLIGHTS["levels2"]
+    with tempfile.TemporaryDirectory() as tmp:
+        fly = [*run, "simulate", "--library", str(LIBRARY.resolve()), "--weights", WEIGHTS]
+        fly += ["--mass-model", "paper", "--levels", "2", "--level-cells"]
+        fly += [str(case["level_cells"]), "--steps", str(case["steps"]), "--json"]
+        flight_out = subprocess.run(
+            [*fly, "--out", str(Path(tmp) / "t.npz")],
+            cwd=tree,
+            env=env,
+            capture_output=True,
+            text=True,
+            check=True,
+        )
+    air_json, flight_json = json.loads(air_out.stdout), json.loads(flight_out.stdout)
+    return {
+        "air_ms_per_step": air_json["ms_per_step"],
+        "air_uniform_finest_ms_per_step": air_json["uniform_finest_ms_per_step"],
+        "air_time_ratio": air_json["time_ratio"],
+        "flight_wall_seconds": flight_json["diagnostics"]["wall_seconds"],
+        "final_position": flight_json["final_position"],
+    }
+
+
 def median(runs: list[dict[str, Any]], key: str) -> float:
     return float(statistics.median(r[key] for r in runs))
 
 
-def main() -> dict[str, Any]:
+def main(base: Path | None = None) -> dict[str, Any]:
     air_runs: dict[int, list[dict[str, Any]]] = {a["levels"]: [] for a in AIR}
     flight_runs: dict[str, list[dict[str, Any]]] = {k: [] for k in FLIGHTS}
+    base_runs: list[dict[str, Any]] = []
     loads = []
     start = time.perf_counter()
     for r in range(ROUNDS):
@@ -110,6 +159,8 @@ def main() -> dict[str, Any]:
             air_runs[a["levels"]].append(air(a["levels"], a["steps"]))
         for name, case in FLIGHTS.items():
             flight_runs[name].append(flight(case))
+        if base is not None:
+            base_runs.append(baseline(base))
         print(f"round {r + 1}/{ROUNDS}: {time.perf_counter() - start:.0f} s", file=sys.stderr)
     loads.append(list(os.getloadavg()))
     air_out = {}
@@ -141,6 +192,17 @@ def main() -> dict[str, Any]:
     ratios = [n["cpu_s"] / u["cpu_s"] for n, u in zip(nested, uniform, strict=True)]
     wall_ratios = [n["wall_s"] / u["wall_s"] for n, u in zip(nested, uniform, strict=True)]
     per_step = flights_out["levels3"]["median_cpu_s_per_level0_step"]
+    base_out = None
+    if base is not None:
+        commit = subprocess.run(
+            ["git", "rev-parse", "HEAD"], cwd=base, capture_output=True, text=True, check=True
+        )
+        base_out = {
+            "commit": commit.stdout.strip(),
+            **{f"median_{k}": median(base_runs, k) for k in base_runs[0] if k != "final_position"},
+            "median_flight_wall_seconds_here": median(nested, "flight_wall_seconds"),
+            "runs": base_runs,
+        }
     return {
         "what": "the cost of nested levels on the native kernels, one thread",
         "library": str(LIBRARY),
@@ -158,11 +220,14 @@ def main() -> dict[str, Any]:
             "wall_ratios": wall_ratios,
         },
         "levels3_one_second_flight_cpu_minutes": per_step * ONE_SECOND / 60.0,
+        "baseline": base_out,
         "seconds": time.perf_counter() - start,
     }
 
 
 if __name__ == "__main__":
     os.environ.setdefault("OMP_NUM_THREADS", "1")  # before numpy: its BLAS on one thread too
-    json.dump(main(), sys.stdout, indent=1)
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--baseline", type=Path, help="an earlier checkout to time alongside")
+    json.dump(main(parser.parse_args().baseline), sys.stdout, indent=1)
     print()
