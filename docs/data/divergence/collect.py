@@ -5,7 +5,8 @@ fidelity --out DIR/MASS_MODEL ...` wrote for each mass model, into one JSON on s
 
 A row per flight flown: seed, mass model, outcome (``flew`` the whole flight, ``diverged``
 with the reason and step, or ``infeasible``), steps run, the highest lattice Mach number,
-descent (m/s) and mean |ω_z| (rad/s) over the tail.
+descent (m/s) and mean |ω_z| (rad/s) over the tail, the motion pattern and whether it
+autorotates (``shared.sim.motion``).
 """
 
 import json
@@ -22,7 +23,8 @@ for model in models:
     if not summary.exists():
         continue
     data = json.loads(summary.read_text())
-    specs[model] = {k: data["spec"][k] for k in ("grid", "dx", "dt", "steps", "wall", "positivity")}
+    keys = ("grid", "levels", "level_cells", "dx", "dt", "steps", "wall", "positivity")
+    specs[model] = {k: data["spec"][k] for k in keys}
     for seed in data["seeds"]:
         row = {"seed": seed["key"], "mass_model": model}
         npz = root / model / f"{seed['key']}.npz"
@@ -34,6 +36,8 @@ for model in models:
                 "max_mach": diag["max_mach"],
                 "descent": seed["descent_speed"],
                 "spin": seed["spin_rate"],
+                "pattern": seed["pattern"],
+                "autorotates": seed["autorotates"],
             }
         else:
             row |= {
