@@ -1,7 +1,7 @@
 """What nested levels cost on the native kernels, one thread (docs/studies/refinement.md
 §2.5): the air alone (``samara bench lbm --levels 2`` and ``--levels 3``: every level's
 stream–collide and their coupling, against the uniform lattice of the finest spacing), and
-real flights of a natural single wing (natural5000's seed30, ``paper`` masses) on 2
+real flights of a natural seed (natural5000's seed30, ``paper`` masses) on 2
 levels, the smallest block that holds it, against the same flight on the uniform lattice
 twice as fine (``samara simulate --refine 2``), and on 3 levels (a short flight, for the
 cost of one level-0 step). The cases run in interleaved rounds, so that a change of the
