@@ -204,6 +204,38 @@ def test_the_vein_sweep_signs_the_spin_marks_autorotation_and_dashes_a_diverged_
     assert rows[1].endswith("| no |")
 
 
+def test_the_divergence_sweep_sets_each_seeds_mass_models_side_by_side_and_counts_them(
+    tmp_path: Path,
+) -> None:
+    flew = {"outcome": "flew", "steps": 10_000, "pattern": "steady descent"}
+    sweep = {
+        "flights": [
+            {**flew, "seed": "seed00", "mass_model": "shell", "max_mach": 0.081,
+             "descent": 1.63, "spin": 0.5, "autorotates": False},
+            {**flew, "seed": "seed60", "mass_model": "shell", "max_mach": 0.09,
+             "descent": 1.74, "spin": 12.2, "autorotates": True},
+            {"seed": "seed00", "mass_model": "paper", "outcome": "diverged",
+             "message": "lattice Mach 0.41 at step 5300", "descent": None},
+            {"seed": "seed60", "mass_model": "paper", "outcome": "infeasible",
+             "message": "the seed does not fit the lattice: it reaches 20.0 cells", "descent": None},
+        ]
+    }  # fmt: skip
+    (tmp_path / "sweep.json").write_text(json.dumps(sweep))
+    rows = render("divergence-sweep", Path("sweep.json"), tmp_path).splitlines()
+    assert rows[0] == "| seed | `shell` | `paper` |"
+    assert rows[2] == (
+        "| seed00 | 1.63 m/s, 0.5 rad/s, Mach 0.081 | **diverged**: lattice Mach 0.41 at step 5300 |"
+    )
+    assert rows[3] == (
+        "| seed60 | **1.74 m/s, 12.2 rad/s, Mach 0.090, autorotates** | does not fit the lattice |"
+    )
+    counts = render("divergence-summary", Path("sweep.json"), tmp_path).splitlines()[2:]
+    assert counts == [
+        "| `shell` | 2 | 2 (10000 steps) | 0 | 0 | 0 | 0.090 | 1 |",
+        "| `paper` | 2 | 0 | 1 | 1 | 0 | – | 0 |",
+    ]
+
+
 def _anatomy_seed(key: str, found: bool, coms: tuple[float, float, float]) -> dict[str, object]:
     models = {
         m: {"nut_along_span": 0.05 * i, "com_along_span": c}

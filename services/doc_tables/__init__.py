@@ -37,6 +37,7 @@ from services.doc_tables.paper import (
     read_overview,
 )
 from services.doc_tables.studies import (
+    divergence_summary,
     divergence_sweep,
     fidelity_study,
     lbm_bench,
@@ -102,6 +103,9 @@ TABLE_KINDS: dict[str, TableKind] = {
         TableKind("optimizers", "samara study optimizers' report", optimiser_comparison),
         TableKind("fidelity", "samara study fidelity's summary.json", fidelity_study),
         TableKind("divergence-sweep", "docs/data/divergence/collect.py's JSON", divergence_sweep),
+        TableKind(
+            "divergence-summary", "docs/data/divergence/collect.py's JSON", divergence_summary
+        ),
         TableKind(
             "lbm-bench",
             "docs/data/performance/bench.sh's JSON lines",

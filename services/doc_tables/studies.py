@@ -86,33 +86,74 @@ def fidelity_study(summary: dict[str, Any]) -> str:
     return table(header, rows)
 
 
+def _sweep_models(sweep: dict[str, Any]) -> list[str]:
+    """The sweep's mass models, in the order it flew them."""
+    return list(dict.fromkeys(f["mass_model"] for f in sweep["flights"]))
+
+
+def _sweep_cell(flight: dict[str, Any] | None) -> str:
+    """One flight of the sweep in a cell: descent, spin and highest lattice Mach where it
+    flew; why not where it did not."""
+    if flight is None:
+        return "not flown"
+    if flight["outcome"] == "flew":
+        cell = (
+            f"{number(flight['descent'], 2)} m/s, {number(flight['spin'], 1)} rad/s, "
+            f"Mach {number(flight['max_mach'], 3)}"
+        )
+        return f"**{cell}, autorotates**" if flight.get("autorotates") else cell
+    message = flight.get("message") or ""
+    if flight["outcome"] == "infeasible" and "does not fit" in message:
+        return "does not fit the lattice"
+    return f"**{flight['outcome']}**: {message}".replace("|", "\\|")
+
+
 def divergence_sweep(sweep: dict[str, Any]) -> str:
-    """``docs/data/divergence/collect.py``'s ``sweep.json``: each flight of the sweep, its
-    outcome, the steps it ran, the highest lattice Mach number, and its tail's descent and
-    mean |ω_z| where it flew."""
-    rows: list[tuple[object, ...]] = []
+    """``docs/data/divergence/collect.py``'s JSON: a row per seed, a column per mass model;
+    each flight's tail descent and mean |ω_z| and its highest lattice Mach number where it
+    flew the whole flight, its outcome where it did not."""
+    models = _sweep_models(sweep)
+    by_seed: dict[str, dict[str, dict[str, Any]]] = {}
     for f in sweep["flights"]:
-        flew = f["outcome"] == "flew"
-        outcome = "flew" if flew else f"{f['outcome']}: {f.get('message') or ''}".strip(": ")
+        by_seed.setdefault(f["seed"], {})[f["mass_model"]] = f
+    rows = [
+        (seed, *(_sweep_cell(flights.get(m)) for m in models)) for seed, flights in by_seed.items()
+    ]
+    return table(("seed", *(f"`{m}`" for m in models)), rows)
+
+
+def divergence_summary(sweep: dict[str, Any]) -> str:
+    """``docs/data/divergence/collect.py``'s JSON by mass model: the flights, how many flew
+    the whole flight, diverged, or did not fit the lattice, the highest lattice Mach number
+    of those that flew, and how many autorotate."""
+    rows: list[tuple[object, ...]] = []
+    for model in _sweep_models(sweep):
+        flights = [f for f in sweep["flights"] if f["mass_model"] == model]
+        flew = [f for f in flights if f["outcome"] == "flew"]
+        diverged = sum(f["outcome"] == "diverged" for f in flights)
+        unfit = sum("does not fit" in (f.get("message") or "") for f in flights)
+        steps = ", ".join(str(n) for n in sorted({f["steps"] for f in flew}))
         rows.append(
             (
-                f"`{f['mass_model']}`",
-                f["seed"],
-                outcome.replace("|", "\\|"),
-                f.get("steps", "–"),
-                number(f.get("max_mach"), 3),
-                number(f.get("descent"), 2),
-                number(f.get("spin"), 1),
+                f"`{model}`",
+                len(flights),
+                f"{len(flew)} ({steps} steps)" if flew else "0",
+                diverged,
+                unfit,
+                len(flights) - len(flew) - diverged - unfit,
+                number(max((f["max_mach"] for f in flew), default=None), 3),
+                sum(bool(f.get("autorotates")) for f in flew),
             )
         )
     header = (
         "mass model",
-        "seed",
-        "outcome",
-        "steps",
+        "flights",
+        "flew the whole flight",
+        "diverged",
+        "did not fit the lattice",
+        "refused otherwise",
         "highest lattice Mach",
-        "descent (m/s)",
-        "mean abs ω_z over the tail (rad/s)",
+        "autorotate",
     )
     return table(header, rows)
 
