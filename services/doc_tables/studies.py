@@ -116,7 +116,7 @@ def divergence_sweep(sweep: dict[str, Any]) -> str:
     by_seed: dict[str, dict[str, dict[str, Any]]] = {}
     for f in sweep["flights"]:
         by_seed.setdefault(f["seed"], {})[f["mass_model"]] = f
-    rows = [
+    rows: list[tuple[object, ...]] = [
         (seed, *(_sweep_cell(flights.get(m)) for m in models)) for seed, flights in by_seed.items()
     ]
     return table(("seed", *(f"`{m}`" for m in models)), rows)
