@@ -140,7 +140,9 @@ class NestedFluid(Fluid):
        which reaches the ghosts), the stress taken as the mean of the finer level's last
        two half steps: at τ near ½ the stored stress flips sign from one step to the next,
        and the finer level's flip, two to a parent step, would otherwise enter the parent
-       as a steady stress;
+       as a steady stress (``restrict_stress`` off: the covered nodes take ρ and ρv* only
+       and keep the stress of this level's own collision in step 1, which agrees with the
+       strain of this level's field as its links see it; docs/studies/refinement.md §2.2);
     4. reflux: the nodes of this level around the block give up, in mass and momentum, what
        the finer level took in through its ghosts over its two half steps, in place of what
        this level's own stream moved into the block (both recorded as the streams run, the
@@ -163,8 +165,9 @@ class NestedFluid(Fluid):
 
     The scheme's choices can be taken back one by one, for the study that measures what
     each does (docs/studies/refinement.md): ``reflux`` (step 4), ``restriction`` (the
-    filter's nodes an axis: 4, cubic, or 2, the children's mean), ``stress_mean`` (step 3's
-    mean stress) and ``ghost_strain`` (step 2's correction).
+    filter's nodes an axis: 4, cubic, or 2, the children's mean), ``ghost_strain`` (step
+    2's correction), ``stress_mean`` (step 3's mean stress) and ``restrict_stress`` (off:
+    step 3 leaves the covered nodes the stress of their own collision).
     """
 
     def __init__(
@@ -176,6 +179,7 @@ class NestedFluid(Fluid):
         restriction: int = 4,
         stress_mean: bool = True,
         ghost_strain: bool = True,
+        restrict_stress: bool = True,
         **kw: Any,
     ) -> None:
         super().__init__(n, batch, **kw)
@@ -185,6 +189,7 @@ class NestedFluid(Fluid):
         self.restriction = int(restriction)
         self.stress_mean = bool(stress_mean)
         self.ghost_strain = bool(ghost_strain)
+        self.restrict_stress = bool(restrict_stress)
         self.plan = LevelPlan.of(self.nesting, self.tau)
         self.level_params = [
             np.zeros((self.batch, PARAMS_WIDTH), np.float32) for _ in range(self.levels)
@@ -262,7 +267,7 @@ class NestedFluid(Fluid):
                 self._advance(level + 1)
             # the restriction's stencil reaches the ghosts: bring them to t + 1 first (step 3)
             self._ghosts(level, 1.0, strain)
-            self._restrict(level, 0.5 if self.stress_mean else 0.0)
+            self._restrict(level, 0.5 if self.stress_mean else 0.0, self.restrict_stress)
             if self.reflux:
                 self._reflux(level)
         self._swap(level)
@@ -353,10 +358,11 @@ class NestedFluid(Fluid):
         correction (:attr:`LevelPlan.strains`; 0: none)."""
 
     @abstractmethod
-    def _restrict(self, level: int, p_mix: float) -> None:
+    def _restrict(self, level: int, p_mix: float, stress: bool) -> None:
         """Set level ``level``'s covered nodes at t + 1 from level ``level`` + 1's state at
-        its time, the stress mixed with ``p_mix`` of its previous half step's, by the filter
-        of :attr:`restriction`."""
+        its time by the filter of :attr:`restriction`, the stress mixed with ``p_mix`` of
+        its previous half step's; ``stress`` False: ρ and ρv* only, their stress left as
+        this level's stream wrote it."""
 
     @abstractmethod
     def _exchange(self, level: int, side: int) -> None:

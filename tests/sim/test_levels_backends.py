@@ -115,12 +115,22 @@ def _native_or_skip() -> None:
         pytest.skip(reason)
 
 
-@pytest.mark.parametrize("levels", [2, 3])
-def test_the_backends_agree_node_by_node_on_nested_levels(taichi_cpu: str, levels: int) -> None:
+@pytest.mark.parametrize(
+    ("levels", "scheme"),
+    [(2, {}), (3, {}), (2, {"restrict_stress": False})],
+    ids=["2", "3", "2-own-stress"],
+)
+def test_the_backends_agree_node_by_node_on_nested_levels(
+    taichi_cpu: str, levels: int, scheme: dict[str, Any]
+) -> None:
+    """Also with the option that leaves the parent's covered nodes the stress of their own
+    collision (``restrict_stress`` off): measured (parent_stress.json) |Δρ| 2.7·10⁻⁶ and
+    |Δv*| 2.4·10⁻⁶ between the backends, where the option itself moves the native nodes by
+    9.1·10⁻⁴ and 1.3·10⁻³."""
     _native_or_skip()
     states = []
     for kernels in ("native", "taichi"):
-        fluid = _vortex(kernels, levels, tau=FLIGHT_TAU)
+        fluid = _vortex(kernels, levels, tau=FLIGHT_TAU, **scheme)
         for _ in range(20):
             fluid.step()
         states.append([fluid.level_state(level) for level in range(levels)])

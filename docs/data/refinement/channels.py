@@ -24,10 +24,12 @@ from shared.sim.backends.native.nested import NestedNativeFluid
 
 class LockedToFine(NestedNativeFluid):
     """Two levels; the uniform fine lattice ``fine`` steps with the finer level, and the
-    ghosts' ``take`` (a subset of "rvp") come from it after each fill."""
+    ghosts' ``take`` (a subset of "rvp") come from it after each fill. With ``coarse`` (the
+    uniform lattice of level 0's spacing, stepped with level 0), the covered nodes of level
+    0 take its state after the restriction instead of the finer level's."""
 
-    def lock(self, fine: Any, take: str, p_factor: float) -> None:
-        self.fine, self.take, self.p_factor = fine, take, p_factor
+    def lock(self, fine: Any, take: str, p_factor: float, coarse: Any = None) -> None:
+        self.fine, self.take, self.p_factor, self.coarse = fine, take, p_factor, coarse
         m, lo = self.nesting.edges[1], self.nesting.offsets[0]
         self.block = slice(2 * lo - 1, 2 * lo - 1 + m)  # the finer level's nodes in fine
         j = np.arange(m)
@@ -55,29 +57,61 @@ class LockedToFine(NestedNativeFluid):
         ratio = self.plan.ratios[0] * self.p_factor
         # the strain correction is for ghosts that hold the parent's interpolant
         strain = 0.0 if "v" in self.take else self.plan.strains[0]
-        coupling.exchange(0, lv.now)
+        if self.reflux:
+            coupling.exchange(0, lv.now)
         for theta in (0.0, 0.5):
             coupling.ghosts(lv.now, lv.next, theta, child.now, ratio, self.shifts[0], strain=strain)
             self._take(child.now)
-            coupling.exchange(1, child.now)
+            if self.reflux:
+                coupling.exchange(1, child.now)
             child.stream()
             child.swap()
             self.fine.step()
         coupling.ghosts(lv.now, lv.next, 1.0, child.now, ratio, self.shifts[0], strain=strain)
         self._take(child.now)
-        coupling.restrict(lv.next, child.now, 1.0 / ratio, self.unshifts[0], child.next, 0.5)
-        coupling.reflux(lv.next)
+        coupling.restrict(
+            lv.next,
+            child.now,
+            1.0 / ratio,
+            self.unshifts[0],
+            child.next,
+            0.5,
+            stress=self.restrict_stress,
+        )
+        if self.coarse is not None:
+            self.coarse.step()
+            n, lo, k = self.n, self.nesting.offsets[0], self.nesting.cells[0]
+            c = slice(lo, lo + k)
+            for mine, theirs in zip(lv.next, self.coarse._read(), strict=True):
+                width = len(mine) // n**3
+                mine.reshape(width, n, n, n)[:, c, c, c] = theirs.reshape(width, n, n, n)[
+                    :, c, c, c
+                ]
+        if self.reflux:
+            coupling.reflux(lv.next)
         lv.swap()
 
 
-def case(stream: float, take: str, p_factor: float = 1.0, steps: int = 1000) -> dict[str, Any]:
+def case(
+    stream: float,
+    take: str,
+    p_factor: float = 1.0,
+    steps: int = 1000,
+    *,
+    parent_from_coarse: bool = False,
+    **scheme: Any,
+) -> dict[str, Any]:
+    """``parent_from_coarse``: level 0's covered nodes from the uniform coarse lattice;
+    ``scheme``: the nested fluid's options (``reflux``, ``restrict_stress``)."""
     n, start = 16, 100
     drift = np.array([stream, 0.0, 0.0])
     field, energy = vortex_field(n, 0.02, drift), energy_of(drift)
-    fluid = LockedToFine(n, 1, tau=FLIGHT_TAU, levels=2, periodic=True)
+    fluid = LockedToFine(n, 1, tau=FLIGHT_TAU, levels=2, periodic=True, **scheme)
     start_nested(fluid, field)
     fine = uniform(n, FLIGHT_TAU, 2, field)
-    fluid.lock(fine, take, p_factor)
+    fluid.lock(
+        fine, take, p_factor, uniform(n, FLIGHT_TAU, 1, field) if parent_from_coarse else None
+    )
     nested_e, fine_e = [], []
     for _ in range(steps):
         fluid.step()
@@ -89,12 +123,16 @@ def case(stream: float, take: str, p_factor: float = 1.0, steps: int = 1000) -> 
             )
         )
         fine_e.append(uniform_total(fine, 2, energy))
-    return {
+    out: dict[str, Any] = {
         "stream": stream,
         "from the uniform fine lattice": take,
         "ghost stress factor": p_factor,
-        "nested / uniform fine": rate(nested_e, start) / rate(fine_e, start),
     }
+    if parent_from_coarse or scheme:
+        out["covered nodes from the uniform coarse lattice"] = parent_from_coarse
+        out["scheme"] = scheme
+    out["nested / uniform fine"] = rate(nested_e, start) / rate(fine_e, start)
+    return out
 
 
 def main() -> None:

@@ -74,6 +74,17 @@ def rate(values: list[float], start: int) -> float:
 
 
 # -- mass --------------------------------------------------------------------------------
+def worst_mass_drift(fluid: Any, steps: int, every: int) -> float:
+    """Largest |ΔM/M| of a nested fluid's composite mass over ``steps`` level-0 steps,
+    sampled every ``every``."""
+    m0, worst = composite(fluid, lambda r, v: r), 0.0
+    for step in range(1, steps + 1):
+        fluid.step()
+        if step % every == 0:
+            worst = max(worst, abs(composite(fluid, lambda r, v: r) / m0 - 1))
+    return worst
+
+
 def mass(n: int, steps: int = 2000, every: int = 20) -> dict[str, Any]:
     """Largest |ΔM/M| over the run (sampled every ``every`` steps) of the vortex (u₀ = 0.02)
     carried by the stream in a periodic box, τ = 0.56, default block (half the grid)."""
@@ -82,12 +93,7 @@ def mass(n: int, steps: int = 2000, every: int = 20) -> dict[str, Any]:
     for label, kw in (("nested", {}), ("nested, no reflux", {"reflux": False})):
         fluid = nested(n, 0.56, periodic=True, **kw)
         start_nested(fluid, field)
-        m0, worst = composite(fluid, lambda r, v: r), 0.0
-        for step in range(1, steps + 1):
-            fluid.step()
-            if step % every == 0:
-                worst = max(worst, abs(composite(fluid, lambda r, v: r) / m0 - 1))
-        out[label] = worst
+        out[label] = worst_mass_drift(fluid, steps, every)
     for label, factor in (("uniform coarse", 1), ("uniform fine", 2)):
         fluid = uniform(n, 0.56, factor, field)
         m0, worst = uniform_total(fluid, factor, lambda r, v: r), 0.0

@@ -39,11 +39,13 @@ int samara_level_ghosts_f32(int nb, int nc, const float *a32, const float *a16,
 int samara_level_restrict_f16(int nb, int nc, float *c32, _Float16 *c16, int nf, int lo,
                               const float *f32, const _Float16 *f16, const float *g32,
                               const _Float16 *g16, float p_mix, float ratio,
-                              const float *shift, float p_scale, int order, int threads);
+                              const float *shift, float p_scale, int order, int stress,
+                              int threads);
 int samara_level_restrict_f32(int nb, int nc, float *c32, float *c16, int nf, int lo,
                               const float *f32, const float *f16, const float *g32,
                               const float *g16, float p_mix, float ratio,
-                              const float *shift, float p_scale, int order, int threads);
+                              const float *shift, float p_scale, int order, int stress,
+                              int threads);
 
 int samara_level_flux_f16(int nb, int n, const float *s32, const _Float16 *s16, int side, int lo,
                           int k, float weight, float p_scale, double *flux, int threads);

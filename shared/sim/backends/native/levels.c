@@ -11,10 +11,11 @@
  * the levels' non-equilibrium stresses (shared/sim/levels.py: LevelPlan.ratios); the face
  * ghosts' P then gains the finer level's P of the strain by which the finer level's own
  * velocities next to them depart from the interpolant (strain_correction in levels_body.h).
- * Restriction: each covered parent node takes the mean of its 2³ children (a box filter:
- * the finer level's shortest waves, which the parent cannot carry, average out) of ρ, ρv*
- * and P, with the inverse shift and ratio. Both are independent per node, so the results
- * do not depend on the thread count. */
+ * Restriction: each covered parent node takes ρ, ρv* and P of the finer level through a
+ * cubic filter over four finer nodes an axis (or the mean of its 2³ children), with the
+ * inverse shift and ratio, or ρ and ρv* only, keeping the stress of the parent's own
+ * collision. Both are independent per node, so the results do not depend on the thread
+ * count. */
 #include <omp.h>
 #include <stddef.h>
 #include <stdlib.h>

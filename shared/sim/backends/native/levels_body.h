@@ -253,9 +253,12 @@ int LNAME(samara_level_ghosts)(int nb, int nc, const float *a32, const PTYPE *a1
 }
 
 /* The K³ covered nodes of a parent (edge nc, block from node lo) from the finer level (edge
- * nf = 2K + 2) at the same time, its ghosts included; shift (B, 3) added to v*, ratio: the
- * parent's P over the finer level's; P mixed with p_mix of the finer level's earlier state
- * (g32, g16). order 4: the tensor product of the cubic midpoint weights (−1, 9, 9, −1)/16
+ * nf = 2K + 2) at the same time, its ghosts included; shift (B, 3) added to v*. stress 0:
+ * ρ and ρv* only, each node keeps the P of the parent's own collision (its stream ran over
+ * the covered nodes too), which agrees with the strain of the parent's field as the
+ * parent's links see it; stress 1: P from the finer level as well, ratio the parent's P
+ * over the finer level's, mixed with p_mix of the finer level's earlier state (g32, g16).
+ * order 4: the tensor product of the cubic midpoint weights (−1, 9, 9, −1)/16
  * over the four finer nodes about the parent node on each axis, a filter that removes the
  * finer level's shortest wave (±1 from node to node) and keeps smooth fields to fourth
  * order; order 2: the mean of the 2³ children, which removes it too but damps a smooth
@@ -265,7 +268,8 @@ int LNAME(samara_level_ghosts)(int nb, int nc, const float *a32, const PTYPE *a1
 int LNAME(samara_level_restrict)(int nb, int nc, float *c32, PTYPE *c16, int nf, int lo,
                                  const float *f32, const PTYPE *f16, const float *g32,
                                  const PTYPE *g16, float p_mix, float ratio,
-                                 const float *shift, float p_scale, int order, int threads) {
+                                 const float *shift, float p_scale, int order, int stress,
+                                 int threads) {
     static const float W4[4] = {-0.0625f, 0.5625f, 0.5625f, -0.0625f};
     static const float W2[4] = {0.0f, 0.5f, 0.5f, 0.0f};
     const float *W = order == 2 ? W2 : W4;
@@ -274,6 +278,7 @@ int LNAME(samara_level_restrict)(int nb, int nc, float *c32, PTYPE *c16, int nf,
     const size_t nn = (size_t)nf * nf;
     const int k_cells = (nf - 2) / 2, rows = nb * k_cells;
     const float p_inv = 1.0f / p_scale;
+    const int nq = stress ? 10 : 4; /* the moments restricted: ρ, ρv* and P, or ρ, ρv* */
     (void)g32;
     int failed = 0;
 #pragma omp parallel num_threads(threads > 0 ? threads : omp_get_max_threads())
@@ -303,7 +308,7 @@ int LNAME(samara_level_restrict)(int nb, int nc, float *c32, PTYPE *c16, int nf,
                     t[yz] += wr;
                     for (int k = 1; k < 4; k++) t[k * nn + yz] += wr * r[k * tf + yz];
                 }
-                for (int k = 0; k < 6; k++) {
+                for (int k = 0; k < nq - 4; k++) {
                     float *d = t + (4 + k) * nn;
                     LNAME(widen)(f16 + k * tf + plane, p, (int)nn, p_inv);
                     if (p_mix != 0.0f) {
@@ -315,7 +320,7 @@ int LNAME(samara_level_restrict)(int nb, int nc, float *c32, PTYPE *c16, int nf,
                 }
             }
             /* along y */
-            for (int q = 0; q < 10; q++)
+            for (int q = 0; q < nq; q++)
                 for (int iy = 0; iy < k_cells; iy++) {
                     float *d = t2 + ((size_t)q * k_cells + iy) * nf;
                     const float *s = t + q * nn + (size_t)2 * iy * nf;
@@ -325,7 +330,7 @@ int LNAME(samara_level_restrict)(int nb, int nc, float *c32, PTYPE *c16, int nf,
                 }
             /* along z, a row of parent nodes at a time, and each node to the parent */
             for (int iy = 0; iy < k_cells; iy++) {
-                for (int q = 0; q < 10; q++) {
+                for (int q = 0; q < nq; q++) {
                     const float *s = t2 + ((size_t)q * k_cells + iy) * nf;
                     float *d = mz + (size_t)q * k_cells;
                     for (int iz = 0; iz < k_cells; iz++) d[iz] = 0.0f;
@@ -333,10 +338,17 @@ int LNAME(samara_level_restrict)(int nb, int nc, float *c32, PTYPE *c16, int nf,
                         for (int iz = 0; iz < k_cells; iz++) d[iz] += W[l] * s[2 * iz + l];
                 }
                 for (int iz = 0; iz < k_cells; iz++) {
-                    float m[10];
-                    for (int q = 0; q < 10; q++) m[q] = mz[(size_t)q * k_cells + iz];
+                    float m[10] = {0.0f};
+                    for (int q = 0; q < nq; q++) m[q] = mz[(size_t)q * k_cells + iz];
                     const size_t c = (((size_t)b * nc + lo + ix) * nc + lo + iy) * nc + lo + iz;
-                    LNAME(put)(c32, c16, tc, c, m, shift + 3 * b, ratio, p_scale);
+                    if (stress) {
+                        LNAME(put)(c32, c16, tc, c, m, shift + 3 * b, ratio, p_scale);
+                    } else { /* the covered node keeps the P of the parent's own collision */
+                        const float inv = 1.0f / m[0];
+                        c32[c] = m[0];
+                        for (int q = 1; q < 4; q++)
+                            c32[q * tc + c] = m[q] * inv + shift[3 * b + q - 1];
+                    }
                 }
             }
         }

@@ -47,7 +47,7 @@ def _declare(lib: ctypes.CDLL) -> None:
         fn.restype = _i32
         fn = getattr(lib, f"samara_level_restrict_{sfx}")
         fn.argtypes = [_i32, _i32, _ptr, _ptr, _i32, _i32, _ptr, _ptr, _ptr, _ptr, _f32, _f32]
-        fn.argtypes += [_ptr, _f32, _i32, _i32]
+        fn.argtypes += [_ptr, _f32, _i32, _i32, _i32]
         fn.restype = _i32
         fn = getattr(lib, f"samara_level_flux_{sfx}")
         fn.argtypes = [_i32, _i32, _ptr, _ptr, _i32, _i32, _i32, _f32, _f32, _ptr, _i32]
@@ -295,10 +295,13 @@ class CouplingArgs:
         earlier: LevelArrays | None = None,
         p_mix: float = 0.0,
         order: int = 4,
+        stress: bool = True,
     ) -> None:
         """The parent's covered nodes in ``coarse`` from the finer level's nodes in ``fine``
-        (the stress mixed with ``p_mix`` of the finer level's ``earlier`` state) by the
-        filter of ``order`` 4 (cubic, four nodes an axis) or 2 (the children's mean)."""
+        by the filter of ``order`` 4 (cubic, four nodes an axis) or 2 (the children's mean):
+        ρ, ρv* and P, the stress scaled by ``ratio`` and mixed with ``p_mix`` of the finer
+        level's ``earlier`` state; ``stress`` False: ρ and ρv* only, each node keeping the
+        stress of the parent's own collision."""
         if order not in (2, 4):
             raise ConfigurationError(f"restriction order {order}: 2 or 4")
         c, f = self.coarse, self.fine
@@ -315,6 +318,7 @@ class CouplingArgs:
             _p(shift, np.float32, 3 * c.batch),
             c.p_scale,
             int(order),
+            int(bool(stress)),
             c.threads,
         )
         _ok(status, "level restriction")

@@ -129,7 +129,7 @@ class NestedNativeFluid(NestedFluid):
             strain=strain,
         )
 
-    def _restrict(self, level: int, p_mix: float) -> None:
+    def _restrict(self, level: int, p_mix: float, stress: bool) -> None:
         parent, child = self._levels[level], self._levels[level + 1]
         self._couplings[level].restrict(
             parent.next,
@@ -139,6 +139,7 @@ class NestedNativeFluid(NestedFluid):
             child.next,
             p_mix,
             self.restriction,
+            stress,
         )
 
     def _exchange(self, level: int, side: int) -> None:

@@ -225,10 +225,12 @@ def level_restrict(
     shift: ti.types.ndarray(),
     p_scale: ti.f32,
     order: ti.i32,
+    stress: ti.i32,
     p_dtype: ti.template(),
 ):
     """The K³ covered nodes of a parent (edge nc, block from node lo) from the finer level
-    (edge nf = 2K + 2) at the same time, its ghosts included: v* shifted by ``shift``, P
+    (edge nf = 2K + 2) at the same time, its ghosts included: ρ and ρv*, v* shifted by
+    ``shift``, each node keeping the P of the parent's own collision; ``stress`` 1: P too,
     scaled by ``ratio`` (the parent's over the finer level's) and mixed with ``p_mix`` of
     the finer level's earlier state (g32, g16). ``order`` 4: the tensor product of the cubic
     midpoint weights (−1, 9, 9, −1)/16 over the four finer nodes about the parent node on
@@ -237,6 +239,9 @@ def level_restrict(
     nb = shift.shape[0]
     p_inv = 1.0 / p_scale
     k_cells = (nf - 2) // 2
+    own = 1.0 - p_mix
+    if stress == 0:
+        own = 0.0
     w4 = ti.Vector([-0.0625, 0.5625, 0.5625, -0.0625])
     if order == 2:
         w4 = ti.Vector([0.0, 0.5, 0.5, 0.0])
@@ -247,11 +252,18 @@ def level_restrict(
             w = w4[i] * w4[k] * w4[h]
             if w != 0.0:
                 f = ((b * nf + 2 * ix + i) * nf + 2 * iy + k) * nf + 2 * iz + h
-                _gather(f32, f16, f, w, w * (1.0 - p_mix), p_inv, m)
-                if p_mix != 0.0:
+                _gather(f32, f16, f, w, w * own, p_inv, m)
+                if stress != 0 and p_mix != 0.0:
                     _gather(g32, g16, f, 0.0, w * p_mix, p_inv, m)
         c = ((b * nc + lo + ix) * nc + lo + iy) * nc + lo + iz
-        _put(c32, c16, c, m, shift, b, ratio, p_scale, p_dtype)
+        if stress != 0:
+            _put(c32, c16, c, m, shift, b, ratio, p_scale, p_dtype)
+        else:
+            total = c32.shape[0] // 4
+            inv = 1.0 / m[0]
+            c32[c] = m[0]
+            for q in ti.static(range(1, 4)):
+                c32[q * total + c] = m[q] * inv + shift[b, q - 1]
 
 
 @ti.func

@@ -133,7 +133,7 @@ class NestedTaichiFluid(NestedFluid):
             self._p_dtype,
         )
 
-    def _restrict(self, level: int, p_mix: float) -> None:
+    def _restrict(self, level: int, p_mix: float, stress: bool) -> None:
         from shared.sim.backends.taichi import levels
 
         parent, child = self._levels[level], self._levels[level + 1]
@@ -150,6 +150,7 @@ class NestedTaichiFluid(NestedFluid):
             coupling.unshift,
             self.p_scale,
             self.restriction,
+            int(stress),
             self._p_dtype,
         )
 
