@@ -73,12 +73,24 @@ SIMULATE_LEVELS_HELP = (
 """Help of ``samara simulate --levels`` (``SimulationSpec.levels``)."""
 
 LEVEL_CELLS_HELP = (
-    "nodes of its parent each finer level covers an edge, even (default: half the grid)"
+    "nodes of its parent each finer level covers an edge, even (default: half the grid), or "
+    "fit: the fewest that hold each seed (docs/studies/refinement.md §3.3)"
 )
 """Help of ``--level-cells`` (``SimulationSpec.level_cells``)."""
 
 FIDELITY_HELP = "a named lattice: optimise (the spec's own) or validate (1.5× finer)"
 """Help of ``--fidelity`` (``shared.sim.fidelities``)."""
+
+
+def parse_level_cells(text: str | None) -> int | str | None:
+    """``--level-cells``: a whole number, ``fit`` or nothing (``SimulationSpec.level_cells``
+    validates the number)."""
+    if text is None or text.strip().lower() == "fit":
+        return None if text is None else "fit"
+    try:
+        return int(text)
+    except ValueError:
+        raise InvalidInput(f"--level-cells takes an even number or fit, got {text!r}") from None
 
 
 def refinement(refine: float, fidelity: str | None) -> float:
@@ -142,7 +154,7 @@ def simulate_command(
     steps: int = typer.Option(10_000, "--steps", help="lattice steps (1e-4 s each)"),
     grid: int = typer.Option(41, "--grid", help="lattice edge in cells"),
     levels: int = typer.Option(1, "--levels", help=SIMULATE_LEVELS_HELP),
-    level_cells: int | None = typer.Option(None, "--level-cells", help=LEVEL_CELLS_HELP),
+    level_cells: str | None = typer.Option(None, "--level-cells", help=LEVEL_CELLS_HELP),
     refine: float = typer.Option(1.0, "--refine", min=1.0, help=REFINE_HELP),
     fidelity: str | None = typer.Option(None, "--fidelity", help=FIDELITY_HELP),
     vein_edge: str | None = typer.Option(None, "--vein", help=VEIN_HELP),
@@ -167,7 +179,6 @@ def simulate_command(
 ) -> None:
     """Simulate one flight of a seed and write its trajectory."""
     with command_errors():
-        from shared.nesting import nest
         from shared.schemas import InitialCondition, SimulationSpec
         from shared.sim.simulator import RunOptions, simulate
         from shared.tasks.vocabulary import entry_context
@@ -181,7 +192,7 @@ def simulate_command(
             {
                 "grid": grid,
                 "levels": levels,
-                "level_cells": level_cells,
+                "level_cells": parse_level_cells(level_cells),
                 "steps": steps,
                 "arch": arch,
                 "record_every": max(1, min(100, steps // 10)),
@@ -239,7 +250,8 @@ def simulate_command(
             "positivity": spec.positivity,
             "wall": spec.wall,
             "levels": spec.levels,
-            "level_cells": next(iter(nest(spec.grid, spec.levels, spec.level_cells).cells), None),
+            "level_cells": flown_level_cells(traj),
+            "level_cells_fit": spec.level_cells == "fit" and spec.levels > 1,
             "steps": int(traj.diagnostics["steps"]),
             "final_position": traj.final_position,
             "final_velocity": traj.velocity[-1],
@@ -255,6 +267,13 @@ def simulate_command(
                 f"{traj.diagnostics['mlups']:.1f} MLUPS, {traj.diagnostics['wall_seconds']:.1f} s"
             ),
         )
+
+
+def flown_level_cells(traj: Any) -> int | None:
+    """The finer levels' ``level_cells`` a flight flew (fitted to the seed with fit), None
+    on one level."""
+    cells = traj.diagnostics.get("level_cells")
+    return None if cells is None else int(cells)
 
 
 def describe_mass_model(model: MassModel | None, spec: Any) -> dict[str, Any] | None:
@@ -381,7 +400,7 @@ def fidelity_command(
     positivity: bool = typer.Option(False, "--positivity", help=POSITIVITY_HELP),
     wall: str | None = typer.Option(None, "--wall", help=WALL_HELP),
     levels: int = typer.Option(1, "--levels", help=SIMULATE_LEVELS_HELP),
-    level_cells: int | None = typer.Option(None, "--level-cells", help=LEVEL_CELLS_HELP),
+    level_cells: str | None = typer.Option(None, "--level-cells", help=LEVEL_CELLS_HELP),
     as_json: bool = typer.Option(False, "--json", help="print one JSON object"),
 ) -> None:
     """The 8 base natural seeds released from rest: descent, spin, motion pattern and
@@ -400,7 +419,7 @@ def fidelity_command(
             {
                 "grid": grid,
                 "levels": levels,
-                "level_cells": level_cells,
+                "level_cells": parse_level_cells(level_cells),
                 "steps": steps,
                 "record_every": max(1, min(50, steps // 20)),
                 **mass_fields(mass, prototype),

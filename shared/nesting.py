@@ -140,7 +140,7 @@ def nest(grid: int, levels: int = 1, level_cells: int | None = None) -> Nesting:
     for level, (n, lo) in enumerate(zip(nesting.edges, nesting.offsets, strict=False)):
         room = min(lo, n - lo - k)
         if room < LEVEL_MARGIN:
-            most = _most_cells(n)
+            most = most_level_cells(n)
             where = f"the {grid}³ grid" if level == 0 else f"level {level} ({n} nodes an edge)"
             raise InvalidInput(
                 f"level {level + 1} of {k} cells does not fit {where}: its block leaves "
@@ -150,8 +150,11 @@ def nest(grid: int, levels: int = 1, level_cells: int | None = None) -> Nesting:
     return nesting
 
 
-def _most_cells(n: int) -> int:
-    """The largest even K whose centred block keeps LEVEL_MARGIN nodes on an n-node axis."""
+def most_level_cells(n: int) -> int:
+    """The largest even K whose centred block keeps LEVEL_MARGIN nodes on an n-node axis
+    (0 where none does): the largest ``level_cells`` a grid of n nodes an edge takes at
+    any number of levels (a finer level of 2K + 2 nodes an edge holds its own block of K
+    for every K ≥ 4)."""
     k = n
     while k >= 2:
         lo = _first_covered(n, k)

@@ -29,7 +29,7 @@ from pydantic import AfterValidator, Field, ValidationInfo, field_validator, mod
 
 from shared.contract import Contract, Finite, Vec3
 from shared.errors import InvalidInput
-from shared.nesting import MAX_LEVELS, nest
+from shared.nesting import MAX_LEVELS, most_level_cells, nest
 from shared.optimizer_spec import OptimizerSpec
 
 Arch = Literal["cpu", "cuda", "auto"]
@@ -247,11 +247,11 @@ class SimulationSpec(Contract):
         description="nested lattice levels: each one past the first halves the spacing and "
         "time step over a centred cube (shared.nesting, docs/studies/refinement.md)",
     )
-    level_cells: int | None = Field(
+    level_cells: Annotated[int, Field(ge=2)] | Literal["fit"] | None = Field(
         None,
-        ge=2,
         description="nodes of its parent each finer level covers along an edge, even (None: "
-        "the largest even number up to half the grid)",
+        "the largest even number up to half the grid; fit: the fewest that hold the seed, "
+        "by the size rule at launch, docs/studies/refinement.md §3.3)",
     )
 
     @field_validator("mass_model")
@@ -277,7 +277,8 @@ class SimulationSpec(Contract):
 
     @model_validator(mode="after")
     def _levels_fit(self) -> SimulationSpec:
-        nest(self.grid, self.levels, self.level_cells)  # InvalidInput naming what does not fit
+        # InvalidInput naming what does not fit; fit: the least it gives (a margin of 2 a side)
+        nest(self.grid, self.levels, 4 if self.level_cells == "fit" else self.level_cells)
         return self
 
     @model_validator(mode="after")
@@ -300,8 +301,9 @@ class SimulationSpec(Contract):
 
     @property
     def cost(self) -> float:
-        """The cell updates one run of this spec performs: grid³ × steps on one level."""
-        nesting = nest(self.grid, self.levels, self.level_cells)
+        """The cell updates one run of this spec performs (fit: the largest block it takes)."""
+        cells = most_level_cells(self.grid) if self.level_cells == "fit" else self.level_cells
+        nesting = nest(self.grid, self.levels, cells)
         return float(nesting.updates_per_step) * self.steps
 
     def refined(self, factor: float, limits: Any = None) -> SimulationSpec:
@@ -320,7 +322,7 @@ class SimulationSpec(Contract):
             "steps": self.steps * factor,
             "record_every": self.record_every * factor,
         }
-        if self.level_cells is not None:
+        if isinstance(self.level_cells, int):  # fit stays fit: the seed's cells grow too
             counts["level_cells"] = self.level_cells * factor
         for name, value in counts.items():
             if abs(value - round(value)) > 1e-9:
@@ -336,7 +338,7 @@ class SimulationSpec(Contract):
             "steps": round(counts["steps"]),
             "record_every": round(counts["record_every"]),
         }
-        if self.level_cells is not None:
+        if isinstance(self.level_cells, int):
             finer["level_cells"] = round(counts["level_cells"])
         return SimulationSpec.model_validate(finer, context={"limits": limits})
 

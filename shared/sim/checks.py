@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from shared.errors import InfeasibleDesign, InvalidInput, SimulationDiverged
-from shared.nesting import nest
+from shared.nesting import most_level_cells, nest
 from shared.schemas import InitialCondition, SimulationSpec
 from shared.sim.units import LatticeUnits
 
@@ -100,8 +100,47 @@ def check_fit(radius_m: float, spec: SimulationSpec) -> None:
             f"to its border less a {FIT_MARGIN_CELLS:g}-cell margin); it needs a grid of at "
             f"least {smallest_fitting_grid(radius, spec.grid)} cells, or a smaller seed",
         )
-    if spec.levels > 1:
+    if spec.levels > 1 and spec.level_cells != "fit":  # fit: fit_level_cells holds the seed
         _check_finest_fit(radius, spec)
+
+
+def fewest_level_cells(radius_cells: float, levels: int) -> int:
+    """The fewest even ``level_cells`` whose finest block holds a seed reaching this far
+    (level-0 cells) from its centre of mass on ``levels`` levels: its ball plus
+    FIT_MARGIN_CELLS cells of the finest level's parent (:func:`_check_finest_fit`)."""
+    parent_cell = 0.5 ** (levels - 2)  # level-0 cells per cell of the finest's parent
+    k = 2 * math.ceil(radius_cells / parent_cell + FIT_MARGIN_CELLS - 1e-9)
+    while (0.5 * k - FIT_MARGIN_CELLS) * parent_cell < radius_cells:  # rounding at the edge
+        k += 2
+    return k
+
+
+def fit_level_cells(radius_m: float, spec: SimulationSpec) -> SimulationSpec:
+    """``spec`` with ``level_cells`` fit resolved for a seed (a batch: its largest) that
+    reaches ``radius_m`` from its centre of mass: the fewest even cells that hold it
+    (:func:`fewest_level_cells`); any other spec as it is (fit on one level: None). The
+    block is centred on the centre of mass on every level and the grid travels with it,
+    so the block that holds the seed at launch holds it for the whole flight. Refuses a
+    seed for which no block fits the grid (:class:`InfeasibleDesign` ``size``, with the
+    numbers)."""
+    if spec.level_cells != "fit":
+        return spec
+    if spec.levels == 1:
+        return spec.model_copy(update={"level_cells": None})
+    radius = radius_m / spec.dx
+    need = fewest_level_cells(radius, spec.levels)
+    most = most_level_cells(spec.grid)
+    if need > most:
+        room = 0.5 * most * 0.5 ** (spec.levels - 2) - FIT_MARGIN_CELLS * 0.5 ** (spec.levels - 2)
+        raise InfeasibleDesign(
+            "size",
+            f"the seed does not fit the finest of {spec.levels} levels at any level_cells: it "
+            f"reaches {radius:.1f} cells from its centre of mass and needs level_cells of at "
+            f"least {need}, and a {spec.grid}³ grid takes at most {most} (leaving {room:.1f} "
+            f"cells with the margin); it needs fewer levels, a larger grid, or a smaller seed",
+        )
+    nest(spec.grid, spec.levels, need)  # InvalidInput were it not to fit (it does)
+    return spec.model_copy(update={"level_cells": need})
 
 
 def _check_finest_fit(radius: float, spec: SimulationSpec) -> None:
@@ -110,12 +149,13 @@ def _check_finest_fit(radius: float, spec: SimulationSpec) -> None:
     mass plus FIT_MARGIN_CELLS cells of the finest level's parent must lie inside the finest
     level's block. The block is centred on the centre of mass and the grid travels with it,
     so a seed that fits at launch stays inside at every orientation."""
-    nesting = nest(spec.grid, spec.levels, spec.level_cells)
+    cells = spec.level_cells if isinstance(spec.level_cells, int) else None  # fit: fitted first
+    nesting = nest(spec.grid, spec.levels, cells)
     parent_cell = 0.5 ** (spec.levels - 2)  # level-0 cells per cell of the finest's parent
     half = nesting.finest_half_width()
     room = half - FIT_MARGIN_CELLS * parent_cell
     if radius > room:
-        need = 2 * math.ceil(radius / parent_cell + FIT_MARGIN_CELLS - 1e-9)  # K even
+        need = fewest_level_cells(radius, spec.levels)
         k = nesting.cells[-1]
         raise InfeasibleDesign(
             "size",

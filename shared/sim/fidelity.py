@@ -56,6 +56,9 @@ class FlightSummary:
     """The autorotation criterion (``shared.sim.motion.autorotates``)."""
     final_z: float
     diverged: str | None = None
+    level_cells: int | None = None
+    """The finer levels' block the seed flew in (``SimulationSpec.level_cells``, fitted to
+    the seed with fit); None on one level or where it did not fly."""
 
 
 def summarise(
@@ -69,6 +72,7 @@ def summarise(
     (``center_of_mass`` (3,) in template units, as the mesh)."""
     motion = tail_motion(traj, criteria)
     offset = axis_offset(mesh.vertices, center_of_mass)
+    cells = traj.diagnostics.get("level_cells")
     return FlightSummary(
         key,
         motion.descent_speed,
@@ -79,6 +83,7 @@ def summarise(
         pattern(motion, offset, criteria),
         autorotates(motion, criteria),
         float(traj.position[-1, 2]),
+        level_cells=None if cells is None else int(cells),
     )
 
 
@@ -145,7 +150,9 @@ def run_fidelity(
             log(
                 f"{key}: descent {summary.descent_speed:.2f} m/s, spin {summary.spin_rate:.1f} "
                 f"rad/s, {summary.pattern}{', autorotates' if summary.autorotates else ''} "
-                f"({traj.diagnostics['mlups']:.1f} MLUPS)"
+                f"({traj.diagnostics['mlups']:.1f} MLUPS"
+                + ("" if summary.level_cells is None else f", level_cells {summary.level_cells}")
+                + ")"
             )
         _write_summary(out, spec, summaries)
         plot_fidelity(trajectories, summaries, out)  # after each seed: partial results stay usable

@@ -29,6 +29,7 @@ from shared.sim.checks import (
     check_fit,
     check_lattice,
     check_launch,
+    fit_level_cells,
 )
 from shared.sim.lattice import Storage
 from shared.sim.masses import mass_model
@@ -155,6 +156,8 @@ class _BatchRun:
         for b, f in enumerate(flights):
             check_fit(self.radius[b], spec)
             check_launch(f.initial, spec, self.radius[b], self.omega[b])
+        # level_cells fit: the fewest that hold the batch's largest seed, from here on
+        self.spec = spec = fit_level_cells(float(self.radius.max()), spec)
         self.center = grid_center(self.n)
         self.params = np.zeros((self.batch, PARAMS_WIDTH), np.float32)
         self.accel = np.zeros((self.batch, 3))
@@ -171,7 +174,7 @@ class _BatchRun:
             positivity=spec.positivity,
             wall=spec.wall,
             levels=spec.levels,
-            level_cells=spec.level_cells,
+            level_cells=spec.level_cells if isinstance(spec.level_cells, int) else None,
         )
         self.fluid.set_params(self.params)
         self.fluid.fill_uniform()
@@ -294,6 +297,8 @@ class _BatchRun:
                 "batch": float(self.batch),
                 "mean_cut_links": self.cut_links / max(done, 1) / self.batch,
             }
+            if self.fluid.nesting.levels > 1:  # the finer levels' block the seed flew in
+                diag["level_cells"] = float(self.fluid.nesting.cells[-1])
             results.append(Trajectory(t, pos, rot, vel, omg, diag, self.models[b]))
         return results
 

@@ -56,6 +56,41 @@ def twisted_plate(half_x: float, half_y: float, twist: float, cells: int = 10) -
     return TriangleMesh(verts, np.asarray(plate.faces))
 
 
+def icosphere(radius: float, subdivisions: int = 3) -> TriangleMesh:
+    """A closed sphere: the icosahedron's faces split in four ``subdivisions`` times, the
+    vertices pushed out to ``radius`` (20 · 4ˢ faces, outward-wound, its centre at the
+    origin)."""
+    t = (1.0 + np.sqrt(5.0)) / 2.0
+    verts = [
+        [-1, t, 0], [1, t, 0], [-1, -t, 0], [1, -t, 0],
+        [0, -1, t], [0, 1, t], [0, -1, -t], [0, 1, -t],
+        [t, 0, -1], [t, 0, 1], [-t, 0, -1], [-t, 0, 1],
+    ]  # fmt: skip
+    faces = [
+        [0, 11, 5], [0, 5, 1], [0, 1, 7], [0, 7, 10], [0, 10, 11],
+        [1, 5, 9], [5, 11, 4], [11, 10, 2], [10, 7, 6], [7, 1, 8],
+        [3, 9, 4], [3, 4, 2], [3, 2, 6], [3, 6, 8], [3, 8, 9],
+        [4, 9, 5], [2, 4, 11], [6, 2, 10], [8, 6, 7], [9, 8, 1],
+    ]  # fmt: skip
+    points = [np.asarray(v, np.float64) / np.linalg.norm(v) for v in verts]
+    for _ in range(subdivisions):
+        middle: dict[tuple[int, int], int] = {}  # each edge's new vertex
+        split = []
+        for face in faces:
+            mids = []
+            for a, b in ((face[0], face[1]), (face[1], face[2]), (face[2], face[0])):
+                key = (min(a, b), max(a, b))
+                if key not in middle:
+                    m = points[a] + points[b]
+                    points.append(m / np.linalg.norm(m))
+                    middle[key] = len(points) - 1
+                mids.append(middle[key])
+            ab, bc, ca = mids
+            split += [[face[0], ab, ca], [face[1], bc, ab], [face[2], ca, bc], [ab, bc, ca]]
+        faces = split
+    return TriangleMesh(radius * np.asarray(points), np.asarray(faces, np.int64))
+
+
 def single_wing(
     length: float = 3.0, chord: float = 1.0, twist: float = 0.15, cells: int = 10
 ) -> TriangleMesh:
@@ -162,34 +197,61 @@ def held_body_loads(
 
 
 @dataclass(frozen=True)
-class LevelsPlate:
-    """The held plate of the seed's checks on nested levels (docs/studies/refinement.md §3):
-    ``2 half`` template units square at ``cells`` level-0 cells a unit (6 × 6 cells)
-    broadside to a stream of ``speed`` along +z, on ``grid``³ with a finer level over
-    ``level_cells``³ of its nodes (the plate's ball of 4.2 cells plus the 2-cell margin
-    inside the block's 7); Cd over the second half of ``steps``."""
+class HeldBody:
+    """A body held about the centre of mass's place in a stream of ``speed`` along +z, on
+    ``grid``³ with a finer level over ``level_cells``³ of its nodes (or on a uniform
+    lattice); Cd over the second half of ``steps``."""
 
-    half: float = 1.0
-    cells: float = 3.0
     grid: int = 20
     level_cells: int = 14
     speed: float = 0.02
     steps: int = 300
-    offset: float = 0.0
-    """Template units along x from the plate's centre to the centre of mass's place: the
-    drag then has an arm about it, and the torque about y is −offset · cells × the drag."""
+
+    def body(self) -> tuple[TriangleMesh, float, float]:
+        """The mesh (template units), its level-0 cells a unit, and Cd's area (cells²)."""
+        raise NotImplementedError
 
     def drag(self, tau: float, **kw: Any) -> tuple[float, np.ndarray]:
         """Cd and the (6,) mean load (level-0 lattice units) over the second half of the
         run; ``kw`` as for :func:`held_body_loads` (``levels``, ``level_cells`` or
         ``factor``)."""
+        mesh, cells, area = self.body()
+        stream = (0.0, 0.0, self.speed)
+        loads = held_body_loads(mesh, cells, self.grid, stream, self.steps, tau, **kw)
+        late = loads[self.steps // 2 :].mean(axis=0)
+        return float(late[2] / (0.5 * self.speed**2 * area)), late
+
+
+@dataclass(frozen=True)
+class LevelsPlate(HeldBody):
+    """The held plate of the seed's checks on nested levels (docs/studies/refinement.md §3):
+    ``2 half`` template units square at ``cells`` level-0 cells a unit (6 × 6 cells)
+    broadside to the stream, on 20³ with a finer level over 14³ of its nodes by default
+    (the plate's ball of 4.2 cells plus the 2-cell margin inside the block's 7)."""
+
+    half: float = 1.0
+    cells: float = 3.0
+    offset: float = 0.0
+    """Template units along x from the plate's centre to the centre of mass's place: the
+    drag then has an arm about it, and the torque about y is −offset · cells × the drag."""
+
+    def body(self) -> tuple[TriangleMesh, float, float]:
         square = flat_plate(self.half, self.half)
         plate = TriangleMesh(square.vertices + np.array([self.offset, 0.0, 0.0]), square.faces)
-        stream = (0.0, 0.0, self.speed)
-        loads = held_body_loads(plate, self.cells, self.grid, stream, self.steps, tau, **kw)
-        late = loads[self.steps // 2 :].mean(axis=0)
-        area = (2 * self.half * self.cells) ** 2
-        return float(late[2] / (0.5 * self.speed**2 * area)), late
+        return plate, self.cells, (2 * self.half * self.cells) ** 2
+
+
+@dataclass(frozen=True)
+class LevelsSphere(HeldBody):
+    """The held sphere of those checks: a closed :func:`icosphere` of ``radius`` level-0
+    cells, Cd the drag over ½ u² π r². Its inside is sealed off by its walls (every link
+    across a closed shell is cut) and holds the stream's fluid it started with."""
+
+    radius: float = 1.5
+    subdivisions: int = 3
+
+    def body(self) -> tuple[TriangleMesh, float, float]:
+        return icosphere(1.0, self.subdivisions), self.radius, np.pi * self.radius**2
 
 
 @dataclass(frozen=True)
@@ -244,4 +306,6 @@ LEVELS_TINY_PLATE = LevelsPlate(half=1.0 / 3.0, grid=22, level_cells=16, steps=2
 """2 × 2 level-0 cells, 1.5 cells off the centre of mass (its ball 2.7 cells), for 3
 levels: inside the finest block of 16 cells of level 1 (4 level-0 cells to its faces, 3
 with the margin)."""
+LEVELS_SPHERE = LevelsSphere()
+"""A sphere 3 level-0 cells across (its ball 1.5 cells): too small for level 0 to resolve."""
 LEVELS_FLIGHT = LevelsFlight()

@@ -362,6 +362,53 @@ def test_study_fidelity_flies_nested_levels_and_refuses_a_block_that_cannot_hold
     assert bad.exit_code == 2 and "levels" in bad.output
 
 
+def test_simulate_fits_level_cells_to_the_seed_and_says_which(tmp_path: Path) -> None:
+    """--level-cells fit: five_wings (5.5 cells from its centre of mass) flies the block of
+    16 on 24³ and the JSON says so; paired_wings (8.3 cells, needs 22) fits no block of
+    24³ (at most 18) and is refused with the numbers."""
+    common = ["simulate", "--library", "builtin", "--grid", "24", "--steps", "2"]
+    fit = ["--levels", "2", "--level-cells", "fit", "--out", str(tmp_path / "t.npz")]
+    flown = runner.invoke(app, [*common, *fit, "--weights", "five_wings=1", "--json"])
+    assert flown.exit_code == 0, flown.output
+    payload = json.loads(flown.stdout)
+    assert payload["level_cells"] == 16 and payload["level_cells_fit"] is True
+    assert payload["diagnostics"]["level_cells"] == 16
+    refused = runner.invoke(app, [*common, *fit, "--weights", "paired_wings=1"])
+    assert refused.exit_code == 2, refused.output
+    assert "at any level_cells" in refused.stderr and "at least 22" in refused.stderr
+    assert "at most 18" in refused.stderr
+    typo = runner.invoke(app, [*common, *fit[:2], "--level-cells", "fits", *fit[4:]])
+    assert typo.exit_code == 2 and "an even number or fit" in typo.stderr, typo.output
+
+
+def test_study_fidelity_fits_level_cells_to_each_seed_and_keeps_them_run_again(
+    tmp_path: Path,
+) -> None:
+    """One spec, level_cells fit: each seed flies the fewest cells that hold it (its row
+    says which), a seed no block holds gets an infeasible row, and a second run with the
+    same spec keeps them all."""
+    out = tmp_path / "fidelity"
+    argv = ["study", "fidelity", "--library", "builtin", "--grid", "24", "--steps", "4"]
+    argv += ["--levels", "2", "--level-cells", "fit", "--out", str(out), "--json"]
+    argv += ["--seeds", "five_wings,three_wings,paired_wings"]
+    first = runner.invoke(app, argv)
+    assert first.exit_code == 0, first.output
+    payload = json.loads(first.stdout)
+    assert payload["lattice"]["level_cells"] == "fit"
+    rows = {r["key"]: r for r in payload["seeds"]}
+    assert rows["five_wings"]["level_cells"] == 16 and rows["three_wings"]["level_cells"] == 18
+    assert rows["paired_wings"]["pattern"] == "infeasible"
+    assert rows["paired_wings"]["level_cells"] is None
+    assert "at least 22" in rows["paired_wings"]["diverged"]
+    assert "level_cells 16" in first.stderr
+    stamp = (out / "five_wings.npz").stat().st_mtime_ns
+    again = runner.invoke(app, argv)
+    assert again.exit_code == 0, again.output
+    assert json.loads(again.stdout)["seeds"] == payload["seeds"]
+    assert "five_wings: kept from" in again.stderr
+    assert (out / "five_wings.npz").stat().st_mtime_ns == stamp
+
+
 def test_simulate_flies_a_prototypes_masses_from_a_file(tmp_path: Path) -> None:
     mesh = tmp_path / "disk.ply"
     save_mesh(flat_disk(1.2), mesh)

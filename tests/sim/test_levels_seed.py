@@ -16,12 +16,13 @@ from typer.testing import CliRunner
 from shared.errors import ConfigurationError, InfeasibleDesign
 from shared.schemas import InitialCondition, SimulationSpec
 from shared.shapes.mesh_io import save_mesh
-from shared.sim.checks import FIT_MARGIN_CELLS, check_fit
+from shared.sim.checks import FIT_MARGIN_CELLS, check_fit, fewest_level_cells, fit_level_cells
 from shared.sim.masses import mass_model
 from shared.sim.simulator import RunOptions, simulate
 from shared.sim.testing import (
     LEVELS_FLIGHT,
     LEVELS_SMALL_PLATE,
+    LEVELS_SPHERE,
     LEVELS_TINY_PLATE,
     flat_disk,
     flat_plate,
@@ -74,6 +75,19 @@ def test_a_held_plate_at_three_levels_drags_as_on_the_uniform_lattice_four_times
     fine, _ = plate.drag(FLIGHT_TAU, factor=4)
     assert nested / fine == pytest.approx(1.0, abs=0.01), (nested, fine)
     assert -load[4] / load[2] == pytest.approx(plate.offset * plate.cells, rel=0.01)
+
+
+def test_a_held_sphere_at_two_levels_drags_as_on_the_uniform_fine_lattice() -> None:
+    """A closed sphere 3 level-0 cells across in a stream of 0.02 on 20³, its walls on a
+    finer level over 14³ nodes: Cd within 3 % of the uniform lattice of the finer spacing
+    (40³, two steps a step), and no side force or torque. Measured (seed.json): Cd 1.4925
+    against 1.4906, 1.0013 of it; the uniform 20³ lattice, on which the sphere is a few
+    staircase cells, gives 2.542, 1.71 of it."""
+    sphere = LEVELS_SPHERE
+    nested, load = sphere.drag(FLIGHT_TAU, levels=2, level_cells=sphere.level_cells)
+    fine, _ = sphere.drag(FLIGHT_TAU, factor=2)
+    assert nested / fine == pytest.approx(1.0, abs=0.03), (nested, fine)
+    assert np.abs(load[[0, 1, 3, 4, 5]]).max() < 1e-3 * load[2]
 
 
 # -- a free flight ----------------------------------------------------------------------
@@ -144,6 +158,62 @@ def test_a_seed_too_big_for_the_finest_level_is_refused_with_the_numbers() -> No
     mesh, nut = LEVELS_FLIGHT.seed()
     with pytest.raises(InfeasibleDesign, match="finest of 2 levels"):
         simulate(mesh, nut, InitialCondition(), small.model_copy(update={"steps": 1}))
+
+
+def test_level_cells_fit_is_the_fewest_the_size_rule_takes() -> None:
+    """fit gives the block the refusal names: the wing (4.85 level-0 cells) needs 14 at 2
+    levels (7 cells to the faces, 5 with the margin) and 24 cells of level 1 at 3 (6
+    level-0 cells, 5 with the margin of 2 level-1 cells); the block before it refuses the
+    wing, the fitted one holds it, and a ball exactly at a block's room takes that block."""
+    spec = SimulationSpec(
+        grid=20, cells_per_unit=LEVELS_FLIGHT.cells_per_unit, levels=2, level_cells="fit"
+    )
+    radius = _wing_radius_cells(spec)
+    fitted = fit_level_cells(radius * spec.dx, spec)
+    assert fitted.level_cells == fewest_level_cells(radius, 2) == 14
+    assert fewest_level_cells(radius, 3) == 24
+    check_fit(radius * spec.dx, fitted)
+    with pytest.raises(InfeasibleDesign, match="level_cells of at least 14"):
+        check_fit(radius * spec.dx, fitted.model_copy(update={"level_cells": 12}))
+    assert fewest_level_cells(5.0, 2) == 14 and fewest_level_cells(5.0 + 1e-6, 2) == 16
+    assert fewest_level_cells(2.5, 3) == 14  # 3.5 level-0 cells to the faces, 2.5 past 1
+    assert fit_level_cells(0.01, spec.model_copy(update={"levels": 1})).level_cells is None
+    assert fit_level_cells(0.01, fitted) is fitted  # a number stays
+
+
+def test_a_spec_fitting_level_cells_validates_costs_and_refines() -> None:
+    """fit keeps to the spec through refinement (the seed's cells double with the grid's),
+    costs the most the grid takes (the limits' bound), and a grid that takes no block of 4
+    cells, the least fit gives, is refused as it is for a number."""
+    spec = SimulationSpec(grid=20, levels=2, level_cells="fit")
+    assert spec.refined(2).level_cells == "fit"
+    assert spec.cost == SimulationSpec(grid=20, levels=2, level_cells=14).cost
+    assert SimulationSpec.model_validate_json(spec.model_dump_json()) == spec
+    with pytest.raises(ValueError, match="level 1 of 4 cells does not fit the 9³ grid"):
+        SimulationSpec(grid=9, levels=2, level_cells="fit")
+    with pytest.raises(ValueError):
+        SimulationSpec.model_validate({"grid": 20, "levels": 2, "level_cells": "half"})
+
+
+def test_a_flight_fitting_level_cells_flies_as_with_that_number() -> None:
+    """The wing with fit flies the block of 14 and the trajectory of level_cells 14, and
+    says so in its diagnostics; a seed no block of the grid holds is refused with the
+    numbers before anything is built."""
+    mesh, nut = LEVELS_FLIGHT.seed()
+    nested = LEVELS_FLIGHT.specs()["nested"].model_copy(update={"steps": 8, "record_every": 4})
+    fit = nested.model_copy(update={"level_cells": "fit"})
+    options = RunOptions(kernels="native", threads=1)
+    a = simulate(mesh, nut, InitialCondition(), nested, options=options)
+    b = simulate(mesh, nut, InitialCondition(), fit, options=options)
+    assert a.diagnostics["level_cells"] == b.diagnostics["level_cells"] == 14
+    np.testing.assert_array_equal(a.position, b.position)
+    np.testing.assert_array_equal(a.angular_velocity, b.angular_velocity)
+    big = fit.model_copy(update={"cells_per_unit": 2.0})  # 6.5 cells: needs 18, 20³ takes 14
+    with pytest.raises(InfeasibleDesign) as refused:
+        simulate(mesh, nut, InitialCondition(), big, options=options)
+    text = str(refused.value)
+    assert refused.value.reason == "size" and "at any level_cells" in text
+    assert "at least 18" in text and "at most 14" in text
 
 
 def test_the_finest_level_keeps_the_cut_cells_off_its_ghosts_at_any_orientation() -> None:

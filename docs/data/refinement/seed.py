@@ -1,13 +1,13 @@
 """The seed on the finest of nested levels (docs/studies/refinement.md §3), on the native
 kernels: held plates' drag (off the centre of mass, for the torque's arm) at 2 levels and
-at 3, and a free flight of the built-in library's single wing at 2 levels, each against
+at 3, a held sphere's drag at 2 levels, and a free flight of the built-in library's single wing at 2 levels, each against
 the uniform lattice of the finest spacing and the uniform level-0 lattice. One JSON
 object with a section each:
 
     PYTHONPATH=. .venv/bin/python docs/data/refinement/seed.py > docs/data/refinement/seed.json
 
-The cases are ``LEVELS_PLATE``, ``LEVELS_SMALL_PLATE``, ``LEVELS_TINY_PLATE`` and
-``LEVELS_FLIGHT`` of :mod:`shared.sim.testing`, those of ``tests/sim/test_levels_seed.py``.
+The cases are ``LEVELS_PLATE``, ``LEVELS_SMALL_PLATE``, ``LEVELS_TINY_PLATE``,
+``LEVELS_SPHERE`` and ``LEVELS_FLIGHT`` of :mod:`shared.sim.testing`, those of ``tests/sim/test_levels_seed.py``.
 Lattice units: 0.02 = 1 m/s at the defaults; τ = 0.50018 is the flight's (air at dx 5 mm,
 dt 0.1 ms). Timings depend on the machine and its load (recorded).
 """
@@ -29,17 +29,21 @@ from shared.sim.testing import (
     LEVELS_FLIGHT,
     LEVELS_PLATE,
     LEVELS_SMALL_PLATE,
+    LEVELS_SPHERE,
     LEVELS_TINY_PLATE,
-    LevelsPlate,
+    HeldBody,
 )
 
 FLIGHT_TAU = 0.50018
 
 
-def plate_drag(plate: LevelsPlate, levels: int = 2) -> dict[str, Any]:
-    """Cd of ``plate`` nested on ``levels`` levels, on the uniform lattice of the finest
-    spacing (``uniform_fine``), on 2 levels and the uniform lattice of their finer spacing
-    where ``levels`` is 3, and on the uniform level-0 lattice."""
+def plate_drag(plate: HeldBody, levels: int = 2) -> dict[str, Any]:
+    """Cd of a held ``plate`` (or sphere) nested on ``levels`` levels, on the uniform
+    lattice of the finest spacing (``uniform_fine``), on 2 levels and the uniform lattice of
+    their finer spacing where ``levels`` is 3, and on the uniform level-0 lattice; beside
+    each, the drag's arm about the centre of mass (the torque about y over the drag) and
+    the largest side force (``lateral``) and of those and the torques (``others``) over
+    the drag."""
     finest = 2 ** (levels - 1)
     runs: dict[str, dict[str, Any]] = {
         "nested": {"levels": levels, "level_cells": plate.level_cells},
@@ -58,6 +62,7 @@ def plate_drag(plate: LevelsPlate, levels: int = 2) -> dict[str, Any]:
             "load": late.tolist(),
             "arm_cells": float(-late[4] / late[2]),
             "lateral_over_drag": float(np.abs(late[:2]).max() / late[2]),
+            "others_over_drag": float(np.abs(late[[0, 1, 3, 4, 5]]).max() / late[2]),
             "seconds": time.perf_counter() - start,
         }
     out["nested_over_fine"] = out["nested"]["cd"] / out["uniform_fine"]["cd"]
@@ -104,6 +109,7 @@ def main() -> None:
         "plate": plate_drag(LEVELS_PLATE),
         "small_plate": plate_drag(LEVELS_SMALL_PLATE),
         "tiny_plate_3_levels": plate_drag(LEVELS_TINY_PLATE, levels=3),
+        "sphere": plate_drag(LEVELS_SPHERE),
         "flight": free_flight(),
     }
     print(json.dumps(result, indent=1))
