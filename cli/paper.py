@@ -239,7 +239,9 @@ class StudyRequest:
         return report
 
 
-def _paper_study(request: StudyRequest, validate: int | None) -> dict[str, Any]:
+def _paper_study(
+    request: StudyRequest, validate: int | None, validate_at: str | None = None
+) -> dict[str, Any]:
     """The design task and the evaluation (and the validation), the figures and the table;
     the report."""
     from services.paper.figures import write_figures
@@ -259,6 +261,7 @@ def _paper_study(request: StudyRequest, validate: int | None) -> dict[str, Any]:
             backend,
             reflights=request.reflights,
             validation=validate,
+            validation_fidelity=validate_at,
             progress=request.progress,
         )
         files, missing = write_figures(
@@ -347,6 +350,12 @@ def study_paper(
         "first K of those α on the validate fidelity (a 1.5× finer lattice, about 5× a flight)",
         metavar="K",
     ),
+    validate_at: str | None = typer.Option(
+        None,
+        "--validate-at",
+        help="the fidelity --validate flies: validate (the default), nested2 or nested3 "
+        "(finer levels about the seed; shared.sim.fidelities)",
+    ),
     robustness: bool = typer.Option(
         False,
         "--robustness",
@@ -384,6 +393,12 @@ def study_paper(
         configuration = get_column(column or DEFAULT_COLUMN)
         spec = study_task(chosen, task_file, mode=mode, budget=budget, column=configuration)
         check_evaluation(reflights, validate)
+        if validate_at is not None:
+            from shared.sim.fidelities import get_fidelity
+
+            if validate is None:
+                raise InvalidInput("--validate-at needs --validate K")
+            get_fidelity(validate_at)  # an unknown name is refused before any folder exists
         if robustness:
             if validate is not None:
                 raise InvalidInput("--validate is not part of --robustness")
@@ -397,7 +412,11 @@ def study_paper(
             chosen, spec, folder, settings(), configuration.name, api, token, reflights
         )
         with study_lock(folder):
-            report = _robustness_study(request) if robustness else _paper_study(request, validate)
+            report = (
+                _robustness_study(request)
+                if robustness
+                else _paper_study(request, validate, validate_at)
+            )
             report["wall_seconds"] = time.perf_counter() - started
             (folder / "study.json").write_text(json.dumps(report, indent=2))
         emit(report, as_json, _human_robustness(report) if robustness else _human(report))

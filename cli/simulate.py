@@ -78,7 +78,10 @@ LEVEL_CELLS_HELP = (
 )
 """Help of ``--level-cells`` (``SimulationSpec.level_cells``)."""
 
-FIDELITY_HELP = "a named lattice: optimise (the spec's own) or validate (1.5× finer)"
+FIDELITY_HELP = (
+    "a named lattice: optimise (the spec's own), validate (1.5× finer), nested2 or nested3 "
+    "(one or two finer levels about the seed)"
+)
 """Help of ``--fidelity`` (``shared.sim.fidelities``)."""
 
 
@@ -93,15 +96,16 @@ def parse_level_cells(text: str | None) -> int | str | None:
         raise InvalidInput(f"--level-cells takes an even number or fit, got {text!r}") from None
 
 
-def refinement(refine: float, fidelity: str | None) -> float:
-    """The lattice factor of ``--refine`` or ``--fidelity`` (one of them, not both)."""
+def at_fidelity(spec: Any, refine: float, fidelity: str | None, limits: Any) -> Any:
+    """``spec`` (a SimulationSpec) on the lattice of ``--refine`` or ``--fidelity`` (one of
+    them, not both)."""
     if fidelity is None:
-        return refine
+        return spec.refined(refine, limits)
     from shared.sim.fidelities import get_fidelity
 
     if refine != 1:
         raise InvalidInput("give --refine or --fidelity, not both")
-    return get_fidelity(fidelity).refine
+    return get_fidelity(fidelity).apply(spec, limits)
 
 
 def parse_vector(text: str | None, option: str) -> tuple[float, float, float]:
@@ -188,7 +192,7 @@ def simulate_command(
             raise InvalidInput("--vein-fraction needs --vein +x or --vein -x")
         if vein_edge is not None and vein_fraction is None:
             vein_fraction = DEFAULT_VEIN_FRACTION
-        spec = SimulationSpec.model_validate(
+        base = SimulationSpec.model_validate(
             {
                 "grid": grid,
                 "levels": levels,
@@ -202,7 +206,9 @@ def simulate_command(
                 **({} if wall is None else {"wall": wall}),
             },
             context=entry_context(limits=cfg.limits),
-        ).refined(factor := refinement(refine, fidelity), cfg.limits)
+        )
+        spec = at_fidelity(base, refine, fidelity, cfg.limits)
+        factor = spec.steps / base.steps  # the finer lattice's steps a step of the spec's
         initial = InitialCondition(
             euler=parse_vector(euler, "--euler"),
             velocity=parse_vector(velocity, "--velocity"),
@@ -415,19 +421,24 @@ def fidelity_command(
         from shared.tasks.vocabulary import entry_context
 
         cfg = settings()
-        spec = SimulationSpec.model_validate(
-            {
-                "grid": grid,
-                "levels": levels,
-                "level_cells": parse_level_cells(level_cells),
-                "steps": steps,
-                "record_every": max(1, min(50, steps // 20)),
-                **mass_fields(mass, prototype),
-                "positivity": positivity,
-                **({} if wall is None else {"wall": wall}),
-            },
-            context=entry_context(limits=cfg.limits),
-        ).refined(refinement(refine, fidelity), cfg.limits)
+        spec = at_fidelity(
+            SimulationSpec.model_validate(
+                {
+                    "grid": grid,
+                    "levels": levels,
+                    "level_cells": parse_level_cells(level_cells),
+                    "steps": steps,
+                    "record_every": max(1, min(50, steps // 20)),
+                    **mass_fields(mass, prototype),
+                    "positivity": positivity,
+                    **({} if wall is None else {"wall": wall}),
+                },
+                context=entry_context(limits=cfg.limits),
+            ),
+            refine,
+            fidelity,
+            cfg.limits,
+        )
         keys = tuple(k.strip() for k in seeds.split(",")) if seeds else BASE_SEEDS
         summaries = run_fidelity(
             library, cfg.library_dirs, spec, out, keys, log=lambda m: typer.echo(m, err=True)

@@ -121,7 +121,7 @@ def test_a_refined_spec_is_the_same_flight_on_a_finer_lattice() -> None:
 
 
 def test_the_named_fidelities() -> None:
-    from shared.errors import UnknownKey
+    from shared.errors import InvalidInput, UnknownKey
     from shared.sim.fidelities import FIDELITIES, VALIDATION, get_fidelity
 
     spec = SimulationSpec(steps=8000)
@@ -131,5 +131,11 @@ def test_the_named_fidelities() -> None:
     # every fidelity takes the default lattice and the paper's 33³ of Sec. 9.5
     for fidelity in FIDELITIES.values():
         fidelity.apply(SimulationSpec(grid=33, steps=15000, record_every=150))
-    with pytest.raises(UnknownKey, match="known fidelities: optimise, validate"):
+    with pytest.raises(UnknownKey, match="known fidelities: optimise, validate, nested2, nested3"):
         get_fidelity("fine")
+    for name, levels in (("nested2", 2), ("nested3", 3)):
+        nested = get_fidelity(name).apply(spec)  # the same box and steps, finer about the seed
+        assert (nested.grid, nested.steps, nested.dt) == (spec.grid, spec.steps, spec.dt)
+        assert (nested.levels, nested.level_cells) == (levels, "fit")
+    with pytest.raises(InvalidInput, match="has 2 already"):
+        get_fidelity("nested3").apply(SimulationSpec(levels=2))

@@ -73,8 +73,10 @@ def evaluation_table(report: dict[str, Any]) -> str:
     check = report.get("validation")
     if check is not None:
         grid, steps = check["lattice"]["grid"], check["lattice"]["steps"]
+        levels = check["lattice"].get("levels", 1)
+        nested = f" with {levels - 1} finer level{'s' if levels > 2 else ''}" if levels > 1 else ""
         lines.append(
-            f"validation at the {check['fidelity']!r} fidelity ({grid}³, {steps} steps), "
+            f"validation at the {check['fidelity']!r} fidelity ({grid}³{nested}, {steps} steps), "
             f"the first {check['reflights']} of the same α:"
         )
         rows(check["evaluation"])

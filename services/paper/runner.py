@@ -273,11 +273,14 @@ def run_study(
     *,
     reflights: int = REFLIGHTS,
     validation: int | None = None,
+    validation_fidelity: str | None = None,
     progress: Callable[[str], None] = lambda _: None,
 ) -> tuple[dict[str, Any], TaskOutcome, list[Design], dict[str, Flight]]:
     """The design task, then the evaluation, then (``validation``: how many of the same α)
-    the validation; the report (without files or wall time). The counts are checked at
-    the entry point (:func:`check_evaluation`), before any store exists."""
+    the validation at ``validation_fidelity`` (default
+    :data:`shared.sim.fidelities.VALIDATION`); the report (without files or wall time). The
+    counts are checked at the entry point (:func:`check_evaluation`), before any store
+    exists."""
     alphas = reflight_alphas(spec, reflights)
     progress(f"{experiment.name}: the design task ({spec.optimizer.iterations} iterations)")
     outcome = backend.run_task(spec)
@@ -314,7 +317,9 @@ def run_study(
     report["relative_change"] = ev["relative_change"]
     report["comparison"] = ev["comparison"]
     if validation is not None:
-        report["validation"] = validate(spec, backend, designs, alphas[:validation], ev, progress)
+        report["validation"] = validate(
+            spec, backend, designs, alphas[:validation], ev, progress, validation_fidelity
+        )
     backend.publish(outcome.task_id, task_evaluation(report))
     return report, outcome, designs, flights
 
@@ -326,17 +331,20 @@ def validate(
     alphas: list[InitialCondition],
     ev: dict[str, Any],
     progress: Callable[[str], None] = lambda _: None,
+    fidelity_name: str | None = None,
 ) -> dict[str, Any]:
     """The start, the best base and the optimised design flown again under ``alphas`` at
-    the validation fidelity (:data:`shared.sim.fidelities.VALIDATION`): does the gain
-    survive the finer lattice? Its flights are the study's too, so a restart keeps them."""
+    ``fidelity_name`` (default: :data:`shared.sim.fidelities.VALIDATION`): does the gain
+    survive the finer lattice? Its flights are the study's too, so a restart keeps them;
+    each fidelity's flights are tagged apart, so one study can be validated at several."""
     from shared.sim.fidelities import VALIDATION, get_fidelity
     from shared.tasks import simulation_for
 
-    fidelity = get_fidelity(VALIDATION)
+    fidelity = get_fidelity(fidelity_name or VALIDATION)
     fine = fidelity.apply(simulation_for(spec))
+    tag = VALIDATION_TAG if fidelity.name == VALIDATION else f"{VALIDATION_TAG}-{fidelity.name}"
     chosen = validation_designs(designs, ev)
-    specs = reflight_specs(spec, chosen, alphas, fine, VALIDATION_TAG)
+    specs = reflight_specs(spec, chosen, alphas, fine, tag)
     progress(
         f"validation at the {fidelity.name!r} fidelity ({fine.grid}³, {fine.steps} steps): "
         f"{len(chosen)} designs × {len(alphas)} α ({len(specs)} flights)"
@@ -345,10 +353,15 @@ def validate(
     return {
         "fidelity": fidelity.name,
         "refine": fidelity.refine,
-        "lattice": {"grid": fine.grid, "dx": fine.dx, "dt": fine.dt, "steps": fine.steps},
+        "lattice": {
+            "grid": fine.grid,
+            "levels": fine.levels,
+            "level_cells": fine.level_cells,
+            "dx": fine.dx,
+            "dt": fine.dt,
+            "steps": fine.steps,
+        },
         "reflights": len(alphas),
         "flights": len(specs),
-        "evaluation": evaluation(
-            chosen, alphas, flights, VALIDATION_TAG, exact=single_launch(spec)
-        ),
+        "evaluation": evaluation(chosen, alphas, flights, tag, exact=single_launch(spec)),
     }

@@ -4,7 +4,9 @@ An optimiser flies every sample on the task's lattice (``optimise``); a design w
 keeping is flown again on a finer one (``validate``) to see whether what the optimiser
 found survives better physics (docs/fidelity.md §5). A fidelity changes only the lattice:
 the box, the seed's size, the mass model, the flight's duration and its sampling times stay
-(:meth:`shared.schemas.SimulationSpec.refined`).
+(:meth:`shared.schemas.SimulationSpec.refined`). The ``nested`` fidelities refine only the
+air about the seed: finer levels inside the task's box (docs/studies/refinement.md), each
+block fitted to the seed it flies.
 """
 
 from __future__ import annotations
@@ -18,15 +20,29 @@ from shared.schemas import SimulationSpec
 
 @dataclass(frozen=True)
 class Fidelity:
-    """A lattice ``refine`` times finer in space and time than the spec's."""
+    """A lattice ``refine`` times finer in space and time than the spec's, with ``levels``
+    nested levels (1: uniform) fitted to the seed."""
 
     name: str
     refine: float
     description: str
+    levels: int = 1
 
     def apply(self, spec: SimulationSpec, limits: Any = None) -> SimulationSpec:
-        """``spec`` at this fidelity (InvalidInput where the factor gives no whole grid)."""
-        return spec.refined(self.refine, limits)
+        """``spec`` at this fidelity (InvalidInput where the factor gives no whole grid, or
+        where the spec already nests levels and this fidelity would nest others)."""
+        fine = spec.refined(self.refine, limits)
+        if self.levels == 1:
+            return fine
+        if spec.levels != 1:
+            from shared.errors import InvalidInput
+
+            raise InvalidInput(
+                f"the {self.name!r} fidelity nests {self.levels} levels in a uniform lattice; "
+                f"this spec has {spec.levels} already"
+            )
+        nested = {**fine.model_dump(), "levels": self.levels, "level_cells": "fit"}
+        return SimulationSpec.model_validate(nested)
 
 
 FIDELITIES: dict[str, Fidelity] = {
@@ -36,6 +52,22 @@ FIDELITIES: dict[str, Fidelity] = {
         1.5,
         "1.5× finer in space and time (61³, 4.5 cells a template unit, dx 3.33 mm, "
         "dt 66.7 µs by default): about 5× the cost of a sample",
+    ),
+    "nested2": Fidelity(
+        "nested2",
+        1.0,
+        "the task's box with one finer level about the seed (2× at the seed, the block "
+        "fitted to it): a 0.8-s flight of seed30 as uniform 81³ flies it, at 0.43 of its CPU "
+        "time (docs/studies/refinement.md §2.5, §3.5)",
+        levels=2,
+    ),
+    "nested3": Fidelity(
+        "nested3",
+        1.0,
+        "the task's box with two finer levels about the seed (4× at the seed): about 28 CPU "
+        "minutes for 1 s of a natural seed, where the grid holds its blocks "
+        "(docs/studies/refinement.md §2.5)",
+        levels=3,
     ),
 }
 """The named fidelities. ``validate`` is 1.5× rather than 2×: at 1.5× the chord gets half as

@@ -311,6 +311,8 @@ def test_bad_input_exits_2_with_a_message(tmp_path: Path) -> None:
         (["spin", "--mode", "convex"], "--mode must be barycentric or arbitrary"),
         (["spin", "--column", "paper"], "unknown column 'paper'"),
         (["spin", "--validate", "13"], "--validate takes 1 to 12 of the evaluation's α, not 13"),
+        (["spin", "--validate-at", "nested2"], "--validate-at needs --validate K"),
+        (["spin", "--validate", "2", "--validate-at", "fine"], "unknown fidelity 'fine'"),
         (["spin", "--api", "http://127.0.0.1:9"], "--api needs --token"),
         (["spin", "--api", "http://127.0.0.1:9", "--token", "t"], "cannot reach"),
     ):
@@ -370,6 +372,20 @@ def test_tiny_study_end_to_end(tmp_path: Path) -> None:
     assert "validation at the 'validate' fidelity (25³, 60 steps)" in table
     assert f"column samara: {get_column('samara').description}" in table
     assert f"optimised vs the best base ({report['best_base']}), paired over" in table
+    # --validate-at: the same designs at another fidelity, their flights tagged apart
+    nested = json.loads(_cli("spin", *args, "--validate", "1", "--validate-at", "nested2").stdout)  # type: ignore[attr-defined]
+    check = nested["validation"]
+    assert check["fidelity"] == "nested2" and check["lattice"]["levels"] == 2
+    assert set(check["evaluation"]["designs"]) == set(fine)
+    with sqlite3.connect(out / "study.db") as con:
+        tagged = [
+            r[0] for r in con.execute("SELECT id FROM samples WHERE id LIKE 'validation-nested2-%'")
+        ]
+    assert 1 <= len(tagged) <= 3
+    assert (
+        "validation at the 'nested2' fidelity (17³ with 1 finer level, 40 steps)"
+        in (out / "reevaluation.txt").read_text()
+    )
     # the study told its store's task the evaluation (the dashboard's task page reads it)
     with sqlite3.connect(out / "study.db") as con:
         (kept,) = con.execute("SELECT evaluation FROM tasks").fetchone()

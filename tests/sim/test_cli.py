@@ -100,6 +100,11 @@ def test_simulate_at_the_validation_fidelity(tmp_path: Path) -> None:
     assert result.exit_code == 0, result.output
     payload = json.loads(result.stdout)
     assert payload["steps"] == 30 and payload["positivity"] is True  # 1.5× finer in time too
+    nested = runner.invoke(app, [*common, "--grid", "24", "--fidelity", "nested2", "--json"])
+    assert nested.exit_code == 0, nested.output
+    payload = json.loads(nested.stdout)
+    assert (payload["steps"], payload["levels"]) == (20, 2)
+    assert payload["level_cells"] == payload["diagnostics"]["level_cells"]  # fitted to the disk
     for extra, message in (
         (["--grid", "15", "--fidelity", "fine"], "unknown fidelity 'fine'"),
         (["--grid", "15", "--fidelity", "validate", "--refine", "2"], "not both"),
