@@ -12,6 +12,7 @@ import typer
 from cli.apps import app, bench_app, study_app
 from cli.output import command_errors, emit, progress, settings
 from shared.errors import InvalidInput
+from shared.nesting import flown_cells
 from shared.schemas import WeightMode
 
 if TYPE_CHECKING:
@@ -73,8 +74,10 @@ SIMULATE_LEVELS_HELP = (
 """Help of ``samara simulate --levels`` (``SimulationSpec.levels``)."""
 
 LEVEL_CELLS_HELP = (
-    "nodes of its parent each finer level covers an edge, even (default: half the grid), or "
-    "fit: the fewest that hold each seed (docs/studies/refinement.md §3.3)"
+    "nodes of its parent each finer level covers an edge, even: one number for every finer "
+    "level or one a finer level, coarsest first (34,42); default: half the grid; fit: the "
+    "finest the fewest that hold each seed, each coarser the fewest that hold its child "
+    "(docs/studies/refinement.md §1.1, §3.3)"
 )
 """Help of ``--level-cells`` (``SimulationSpec.level_cells``)."""
 
@@ -85,15 +88,20 @@ FIDELITY_HELP = (
 """Help of ``--fidelity`` (``shared.sim.fidelities``)."""
 
 
-def parse_level_cells(text: str | None) -> int | str | None:
-    """``--level-cells``: a whole number, ``fit`` or nothing (``SimulationSpec.level_cells``
-    validates the number)."""
+def parse_level_cells(text: str | None) -> int | tuple[int, ...] | str | None:
+    """``--level-cells``: a whole number (every finer level), whole numbers joined by commas
+    (one a finer level, coarsest first), ``fit`` or nothing (``SimulationSpec.level_cells``
+    validates the numbers)."""
     if text is None or text.strip().lower() == "fit":
         return None if text is None else "fit"
     try:
-        return int(text)
+        cells = tuple(int(part) for part in text.split(","))
     except ValueError:
-        raise InvalidInput(f"--level-cells takes an even number or fit, got {text!r}") from None
+        raise InvalidInput(
+            f"--level-cells takes an even number or fit, or even numbers joined by commas (one "
+            f"a finer level, coarsest first), got {text!r}"
+        ) from None
+    return cells[0] if len(cells) == 1 and "," not in text else cells
 
 
 def at_fidelity(spec: Any, refine: float, fidelity: str | None, limits: Any) -> Any:
@@ -256,7 +264,7 @@ def simulate_command(
             "positivity": spec.positivity,
             "wall": spec.wall,
             "levels": spec.levels,
-            "level_cells": flown_level_cells(traj),
+            "level_cells": flown_cells(traj.diagnostics),
             "level_cells_fit": spec.level_cells == "fit" and spec.levels > 1,
             "steps": int(traj.diagnostics["steps"]),
             "final_position": traj.final_position,
@@ -273,13 +281,6 @@ def simulate_command(
                 f"{traj.diagnostics['mlups']:.1f} MLUPS, {traj.diagnostics['wall_seconds']:.1f} s"
             ),
         )
-
-
-def flown_level_cells(traj: Any) -> int | None:
-    """The finer levels' ``level_cells`` a flight flew (fitted to the seed with fit), None
-    on one level."""
-    cells = traj.diagnostics.get("level_cells")
-    return None if cells is None else int(cells)
 
 
 def describe_mass_model(model: MassModel | None, spec: Any) -> dict[str, Any] | None:

@@ -12,7 +12,8 @@ plus one ghost layer around them: 2K + 2 nodes, node j at parent coordinate
 lo − 3/4 + j/2 (the ghosts at j = 0 and 2K + 1).
 
 K is even: the covered block is centred on a point half a cell from a node. Each finer
-level covers K nodes of the level above it (the same K on every level). The interface's
+level covers its own K of the level above it (one K for every level, or one a level: a
+coarser finer level need only hold its child's block and the margin). The interface's
 stencils reach two nodes past the covered block, and those nodes must be neither the
 grid's border layer (where the far field comes in) nor a finer level's ghost layer:
 hence :data:`LEVEL_MARGIN` nodes between the block and the parent's outer layer.
@@ -20,6 +21,7 @@ hence :data:`LEVEL_MARGIN` nodes between the block and the parent's outer layer.
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -121,23 +123,44 @@ def _first_covered(n: int, k: int) -> int:
     return round(center_of(n) - (k - 1) / 2.0)
 
 
-def nest(grid: int, levels: int = 1, level_cells: int | None = None) -> Nesting:
+LevelCells = int | Sequence[int] | None
+"""``level_cells`` as the nesting takes it: one K for every finer level, one K a finer level
+(level ℓ + 1's block in level-ℓ nodes, coarsest first), or None (the default K)."""
+
+
+def nest(grid: int, levels: int = 1, level_cells: LevelCells = None) -> Nesting:
     """The nesting of ``levels`` levels on a grid of ``grid`` nodes an edge, each finer one
-    covering ``level_cells`` nodes of its parent (None: the largest even number up to half
-    the grid's edge). Raises :class:`InvalidInput` naming what does not fit."""
+    covering ``level_cells`` nodes of its parent: one number for every finer level, one a
+    finer level (coarsest first), or None (the largest even number up to half the grid's
+    edge, on every level). Raises :class:`InvalidInput` naming what does not fit."""
     if not 1 <= levels <= MAX_LEVELS:
         raise InvalidInput(f"levels must be from 1 to {MAX_LEVELS}, got {levels}")
     if levels == 1:
+        if level_cells is not None and not isinstance(level_cells, int) and len(level_cells):
+            raise InvalidInput(
+                f"level_cells lists {len(level_cells)} blocks and a one-level lattice has no "
+                "finer level"
+            )
         return Nesting(grid, ())
-    k = 2 * (grid // 4) if level_cells is None else level_cells
-    if k < 2 or k % 2:
-        raise InvalidInput(
-            f"level_cells must be an even number of at least 2 (a finer level's block is "
-            f"centred half a cell from a node), got {k}"
-        )
-    cells = (k,) * (levels - 1)
+    if level_cells is None or isinstance(level_cells, int):
+        k = 2 * (grid // 4) if level_cells is None else level_cells
+        cells: tuple[int, ...] = (k,) * (levels - 1)
+    else:
+        cells = tuple(int(k) for k in level_cells)
+        if len(cells) != levels - 1:
+            raise InvalidInput(
+                f"level_cells lists {len(cells)} blocks ({_listed(cells)}) and {levels} "
+                f"levels have {levels - 1} finer levels: one block each"
+            )
+    for k in cells:
+        if k < 2 or k % 2:
+            raise InvalidInput(
+                f"level_cells must be even numbers of at least 2 (a finer level's block is "
+                f"centred half a cell from a node), got {k}"
+                + ("" if len(set(cells)) == 1 else f" in {_listed(cells)}")
+            )
     nesting = Nesting(grid, cells)
-    for level, (n, lo) in enumerate(zip(nesting.edges, nesting.offsets, strict=False)):
+    for level, (n, lo, k) in enumerate(zip(nesting.edges, nesting.offsets, cells, strict=False)):
         room = min(lo, n - lo - k)
         if room < LEVEL_MARGIN:
             most = most_level_cells(n)
@@ -148,6 +171,72 @@ def nest(grid: int, levels: int = 1, level_cells: int | None = None) -> Nesting:
                 f"at most {most} cells fit there" + (", and 2 is the least" if most < 2 else "")
             )
     return nesting
+
+
+def _listed(cells: Sequence[int]) -> str:
+    return ",".join(str(k) for k in cells)
+
+
+def fewest_parent_cells(child: int) -> int:
+    """The fewest even K of a level whose 2K + 2 nodes an edge hold a child block of
+    ``child`` nodes with LEVEL_MARGIN nodes to its outer layer on each side."""
+    k = 2
+    while most_level_cells(2 * k + 2) < child:
+        k += 2
+    return k
+
+
+def holding_cells(finest: int, levels: int) -> tuple[int, ...]:
+    """The smallest blocks of ``levels`` levels whose finest covers ``finest`` nodes of its
+    parent: each coarser finer level the fewest cells that hold its child's block with the
+    interface's margin (:func:`fewest_parent_cells`), coarsest first."""
+    cells = [finest]
+    for _ in range(levels - 2):
+        cells.insert(0, fewest_parent_cells(cells[0]))
+    return tuple(cells)
+
+
+def largest_cells(grid: int, levels: int) -> tuple[int, ...]:
+    """The largest blocks of ``levels`` levels on a grid: each finer level the most its
+    parent takes (:func:`most_level_cells`), coarsest first."""
+    cells: list[int] = []
+    n = grid
+    for _ in range(levels - 1):
+        cells.append(most_level_cells(n))
+        n = 2 * cells[-1] + 2
+    return tuple(cells)
+
+
+def reported_cells(cells: Sequence[int]) -> int | list[int] | None:
+    """The finer levels' blocks as the outputs report them: None on one level, one number
+    where every finer level covers the same (one finer level among them), else a list, one
+    a finer level, coarsest first."""
+    if not cells:
+        return None
+    return int(cells[0]) if len(set(cells)) == 1 else [int(k) for k in cells]
+
+
+def flown_cells(diagnostics: Mapping[str, float]) -> int | list[int] | None:
+    """The finer levels' blocks a flight's diagnostics name (``level_cells_1`` … one a
+    finer level; ``level_cells`` alone, the finest, where those are absent), as
+    :func:`reported_cells`."""
+    finest = diagnostics.get("level_cells")
+    if finest is None:
+        return None
+    cells: list[int] = []
+    while f"level_cells_{len(cells) + 1}" in diagnostics:
+        cells.append(int(diagnostics[f"level_cells_{len(cells) + 1}"]))
+    return reported_cells(cells or [int(finest)])
+
+
+def cells_diagnostics(cells: Sequence[int]) -> dict[str, float]:
+    """The diagnostics of a nested flight's blocks: ``level_cells`` the finest (the block
+    the seed flew in) and ``level_cells_<ℓ>`` level ℓ's, in nodes of level ℓ − 1."""
+    if not cells:
+        return {}
+    return {"level_cells": float(cells[-1])} | {
+        f"level_cells_{i + 1}": float(k) for i, k in enumerate(cells)
+    }
 
 
 def most_level_cells(n: int) -> int:

@@ -29,7 +29,7 @@ from pydantic import AfterValidator, Field, ValidationInfo, field_validator, mod
 
 from shared.contract import Contract, Finite, Vec3
 from shared.errors import InvalidInput
-from shared.nesting import MAX_LEVELS, most_level_cells, nest
+from shared.nesting import MAX_LEVELS, largest_cells, nest
 from shared.optimizer_spec import OptimizerSpec
 
 Arch = Literal["cpu", "cuda", "auto"]
@@ -247,11 +247,18 @@ class SimulationSpec(Contract):
         description="nested lattice levels: each one past the first halves the spacing and "
         "time step over a centred cube (shared.nesting, docs/studies/refinement.md)",
     )
-    level_cells: Annotated[int, Field(ge=2)] | Literal["fit"] | None = Field(
+    level_cells: (
+        Annotated[int, Field(ge=2)]
+        | tuple[Annotated[int, Field(ge=2)], ...]
+        | Literal["fit"]
+        | None
+    ) = Field(
         None,
-        description="nodes of its parent each finer level covers along an edge, even (None: "
-        "the largest even number up to half the grid; fit: the fewest that hold the seed, "
-        "by the size rule at launch, docs/studies/refinement.md §3.3)",
+        description="nodes of its parent each finer level covers along an edge, even: one "
+        "number for every finer level, or one a finer level, coarsest first (None: the "
+        "largest even number up to half the grid; fit: the finest the fewest that hold the "
+        "seed by the size rule at launch, each coarser one the fewest that hold its child, "
+        "docs/studies/refinement.md §1.1, §3.3)",
     )
 
     @field_validator("mass_model")
@@ -301,8 +308,9 @@ class SimulationSpec(Contract):
 
     @property
     def cost(self) -> float:
-        """The cell updates one run of this spec performs (fit: the largest block it takes)."""
-        cells = most_level_cells(self.grid) if self.level_cells == "fit" else self.level_cells
+        """The cell updates one run of this spec performs (fit: the largest blocks it takes)."""
+        blocks = self.level_cells
+        cells = largest_cells(self.grid, self.levels) if blocks == "fit" else blocks
         nesting = nest(self.grid, self.levels, cells)
         return float(nesting.updates_per_step) * self.steps
 
@@ -322,13 +330,17 @@ class SimulationSpec(Contract):
             "steps": self.steps * factor,
             "record_every": self.record_every * factor,
         }
-        if isinstance(self.level_cells, int):  # fit stays fit: the seed's cells grow too
-            counts["level_cells"] = self.level_cells * factor
+        blocks = self.level_cells
+        if isinstance(blocks, int):  # fit stays fit: the seed's cells grow too
+            counts["level_cells"] = blocks * factor
+        elif isinstance(blocks, tuple):
+            counts |= {f"level_cells[{i}]": k * factor for i, k in enumerate(blocks)}
         for name, value in counts.items():
             if abs(value - round(value)) > 1e-9:
                 raise InvalidInput(
                     f"refinement factor {factor} gives {value:g} for {name} "
-                    f"({getattr(self, name)} × {factor}); it must give a whole number"
+                    f"({getattr(self, name, f'{value / factor:g}')} × {factor}); it must give a "
+                    "whole number"
                 )
         finer = self.model_dump() | {
             "grid": round(counts["grid"]) + 1,
@@ -338,8 +350,12 @@ class SimulationSpec(Contract):
             "steps": round(counts["steps"]),
             "record_every": round(counts["record_every"]),
         }
-        if isinstance(self.level_cells, int):
+        if isinstance(blocks, int):
             finer["level_cells"] = round(counts["level_cells"])
+        elif isinstance(blocks, tuple):
+            finer["level_cells"] = tuple(
+                round(counts[f"level_cells[{i}]"]) for i in range(len(blocks))
+            )
         return SimulationSpec.model_validate(finer, context={"limits": limits})
 
 

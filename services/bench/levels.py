@@ -10,7 +10,7 @@ import statistics
 import time
 from typing import Any
 
-from shared.nesting import center_of, nest
+from shared.nesting import LevelCells, center_of, nest
 from shared.schemas import SimulationSpec
 from shared.sim.backends import Kernels
 
@@ -34,7 +34,7 @@ def _seconds_per_step(
 def bench_levels(
     grid: int = 41,
     levels: int = 2,
-    level_cells: int | None = None,
+    level_cells: LevelCells = None,
     steps: int = 50,
     repeats: int = 3,
     threads: int | None = None,

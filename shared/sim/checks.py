@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from shared.errors import InfeasibleDesign, InvalidInput, SimulationDiverged
-from shared.nesting import most_level_cells, nest
+from shared.nesting import holding_cells, largest_cells, nest
 from shared.schemas import InitialCondition, SimulationSpec
 from shared.sim.units import LatticeUnits
 
@@ -117,30 +117,38 @@ def fewest_level_cells(radius_cells: float, levels: int) -> int:
 
 def fit_level_cells(radius_m: float, spec: SimulationSpec) -> SimulationSpec:
     """``spec`` with ``level_cells`` fit resolved for a seed (a batch: its largest) that
-    reaches ``radius_m`` from its centre of mass: the fewest even cells that hold it
-    (:func:`fewest_level_cells`); any other spec as it is (fit on one level: None). The
-    block is centred on the centre of mass on every level and the grid travels with it,
-    so the block that holds the seed at launch holds it for the whole flight. Refuses a
-    seed for which no block fits the grid (:class:`InfeasibleDesign` ``size``, with the
-    numbers)."""
+    reaches ``radius_m`` from its centre of mass: the finest level the fewest even cells
+    that hold it (:func:`fewest_level_cells`), each coarser finer level the fewest that hold
+    its child's block with the interface's margin (``shared.nesting.holding_cells``); one
+    number on two levels, one a finer level on more. Any other spec as it is (fit on one
+    level: None). The blocks are centred on the centre of mass on every level and the grid
+    travels with it, so the blocks that hold the seed at launch hold it for the whole
+    flight. Refuses a seed for which no blocks fit the grid (:class:`InfeasibleDesign`
+    ``size``, with the numbers)."""
     if spec.level_cells != "fit":
         return spec
     if spec.levels == 1:
         return spec.model_copy(update={"level_cells": None})
     radius = radius_m / spec.dx
     need = fewest_level_cells(radius, spec.levels)
-    most = most_level_cells(spec.grid)
-    if need > most:
-        room = 0.5 * most * 0.5 ** (spec.levels - 2) - FIT_MARGIN_CELLS * 0.5 ** (spec.levels - 2)
+    cells = holding_cells(need, spec.levels)
+    most = largest_cells(spec.grid, 2)[0]
+    if cells[0] > most:
+        parent_cell = 0.5 ** (spec.levels - 2)
+        largest = largest_cells(spec.grid, spec.levels)[-1]  # the finest block any fit takes
+        room = (0.5 * largest - FIT_MARGIN_CELLS) * parent_cell
+        blocks = "" if spec.levels == 2 else f" (blocks {','.join(map(str, cells))})"
         raise InfeasibleDesign(
             "size",
             f"the seed does not fit the finest of {spec.levels} levels at any level_cells: it "
             f"reaches {radius:.1f} cells from its centre of mass and needs level_cells of at "
-            f"least {need}, and a {spec.grid}³ grid takes at most {most} (leaving {room:.1f} "
-            f"cells with the margin); it needs fewer levels, a larger grid, or a smaller seed",
+            f"least {need}{blocks}, and a {spec.grid}³ grid takes at most {most} for level 1"
+            + ("" if spec.levels == 2 else f" and {largest} for the finest")
+            + f" (leaving {room:.1f} cells with the margin); it needs fewer levels, a larger "
+            "grid, or a smaller seed",
         )
-    nest(spec.grid, spec.levels, need)  # InvalidInput were it not to fit (it does)
-    return spec.model_copy(update={"level_cells": need})
+    nest(spec.grid, spec.levels, cells)  # InvalidInput were it not to fit (it does)
+    return spec.model_copy(update={"level_cells": cells[0] if spec.levels == 2 else cells})
 
 
 def _check_finest_fit(radius: float, spec: SimulationSpec) -> None:
@@ -149,7 +157,7 @@ def _check_finest_fit(radius: float, spec: SimulationSpec) -> None:
     mass plus FIT_MARGIN_CELLS cells of the finest level's parent must lie inside the finest
     level's block. The block is centred on the centre of mass and the grid travels with it,
     so a seed that fits at launch stays inside at every orientation."""
-    cells = spec.level_cells if isinstance(spec.level_cells, int) else None  # fit: fitted first
+    cells = None if spec.level_cells == "fit" else spec.level_cells  # fit: fitted first
     nesting = nest(spec.grid, spec.levels, cells)
     parent_cell = 0.5 ** (spec.levels - 2)  # level-0 cells per cell of the finest's parent
     half = nesting.finest_half_width()
@@ -163,7 +171,9 @@ def _check_finest_fit(radius: float, spec: SimulationSpec) -> None:
             f"{radius:.1f} cells from its centre of mass, and a finest block of {k} cells of "
             f"level {spec.levels - 2} ({2 * half:g} grid cells wide) leaves {room:.1f} "
             f"({half:g} to its faces less a {FIT_MARGIN_CELLS:g}-cell margin of level "
-            f"{spec.levels - 2}); it needs level_cells of at least {need}, or a smaller seed",
+            f"{spec.levels - 2}); it needs "
+            + ("level_cells" if isinstance(spec.level_cells, int) else "a finest block")
+            + f" of at least {need}, or a smaller seed",
         )
 
 

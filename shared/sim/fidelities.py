@@ -64,9 +64,9 @@ FIDELITIES: dict[str, Fidelity] = {
     "nested3": Fidelity(
         "nested3",
         1.0,
-        "the task's box with two finer levels about the seed (4× at the seed): about 28 CPU "
-        "minutes for 1 s of a natural seed, where the grid holds its blocks "
-        "(docs/studies/refinement.md §2.5)",
+        "the task's box with two finer levels about the seed (4× at the seed; the finest "
+        "fitted to it, level 1 to the finest): about 19–22 CPU minutes for 1 s of a natural "
+        "single wing on 41³ (docs/studies/refinement.md §2.5)",
         levels=3,
     ),
 }

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from shared.nesting import flown_cells
 from shared.schemas import InitialCondition, SimulationSpec
 from shared.shapes.mesh import TriangleMesh
 from shared.sim.motion import (
@@ -56,9 +57,11 @@ class FlightSummary:
     """The autorotation criterion (``shared.sim.motion.autorotates``)."""
     final_z: float
     diverged: str | None = None
-    level_cells: int | None = None
-    """The finer levels' block the seed flew in (``SimulationSpec.level_cells``, fitted to
-    the seed with fit); None on one level or where it did not fly."""
+    level_cells: int | list[int] | None = None
+    """The finer levels' blocks the seed flew in (``SimulationSpec.level_cells``, fitted to
+    the seed with fit): one number where every finer level covers the same, else one a
+    finer level, coarsest first (``shared.nesting.reported_cells``); None on one level or
+    where it did not fly."""
 
 
 def summarise(
@@ -72,7 +75,6 @@ def summarise(
     (``center_of_mass`` (3,) in template units, as the mesh)."""
     motion = tail_motion(traj, criteria)
     offset = axis_offset(mesh.vertices, center_of_mass)
-    cells = traj.diagnostics.get("level_cells")
     return FlightSummary(
         key,
         motion.descent_speed,
@@ -83,7 +85,7 @@ def summarise(
         pattern(motion, offset, criteria),
         autorotates(motion, criteria),
         float(traj.position[-1, 2]),
-        level_cells=None if cells is None else int(cells),
+        level_cells=flown_cells(traj.diagnostics),
     )
 
 

@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, Any, ClassVar
 import numpy as np
 
 from shared.errors import ConfigurationError
-from shared.nesting import nest
+from shared.nesting import LevelCells, nest
 from shared.sim.lattice import P_SCALE, WALL_RULES, Storage, StorageLayout
 
 if TYPE_CHECKING:
@@ -50,7 +50,7 @@ class Fluid(ABC):
         positivity: bool = False,
         wall: WallRule = "bounce_back",
         levels: int = 1,
-        level_cells: int | None = None,
+        level_cells: LevelCells = None,
     ) -> None:
         if wall not in WALL_RULES:
             raise ConfigurationError(f"unknown wall rule {wall!r}: known {', '.join(WALL_RULES)}")

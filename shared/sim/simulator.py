@@ -18,7 +18,7 @@ from typing import NamedTuple
 import numpy as np
 
 from shared.errors import SimulationDiverged
-from shared.nesting import center_of
+from shared.nesting import cells_diagnostics, center_of
 from shared.schemas import InitialCondition, SimulationSpec
 from shared.shapes.mesh import TriangleMesh
 from shared.sim.backends import Kernels, SimulatorBackend, select_backend
@@ -174,7 +174,7 @@ class _BatchRun:
             positivity=spec.positivity,
             wall=spec.wall,
             levels=spec.levels,
-            level_cells=spec.level_cells if isinstance(spec.level_cells, int) else None,
+            level_cells=None if spec.level_cells == "fit" else spec.level_cells,
         )
         self.fluid.set_params(self.params)
         self.fluid.fill_uniform()
@@ -297,8 +297,8 @@ class _BatchRun:
                 "batch": float(self.batch),
                 "mean_cut_links": self.cut_links / max(done, 1) / self.batch,
             }
-            if self.fluid.nesting.levels > 1:  # the finer levels' block the seed flew in
-                diag["level_cells"] = float(self.fluid.nesting.cells[-1])
+            # the finer levels' blocks: the finest (the seed's) and each level's
+            diag |= cells_diagnostics(self.fluid.nesting.cells)
             results.append(Trajectory(t, pos, rot, vel, omg, diag, self.models[b]))
         return results
 

@@ -23,6 +23,14 @@ def taichi_cpu() -> str:
     return ensure_taichi("cpu")
 
 
+@pytest.fixture(scope="module")
+def native_kernels() -> None:
+    """Skip where the native kernels cannot run here (gcc could not build them)."""
+    reason = BACKENDS["native"]().why_not("cpu")
+    if reason is not None:
+        pytest.skip(reason)
+
+
 @pytest.fixture(params=list(BACKENDS))
 def kernels(request: pytest.FixtureRequest) -> str:
     """Each registered backend's lattice and cut cells in turn (``native`` C, ``taichi``),

@@ -117,14 +117,16 @@ def _native_or_skip() -> None:
 
 @pytest.mark.parametrize(
     ("levels", "scheme"),
-    [(2, {}), (3, {}), (2, {"restrict_stress": False})],
-    ids=["2", "3", "2-own-stress"],
+    [(2, {}), (3, {}), (3, {"level_cells": (8, 12)}), (2, {"restrict_stress": False})],
+    ids=["2", "3", "3-own-blocks", "2-own-stress"],
 )
 def test_the_backends_agree_node_by_node_on_nested_levels(
     taichi_cpu: str, levels: int, scheme: dict[str, Any]
 ) -> None:
-    """Also with the option that leaves the parent's covered nodes the stress of their own
-    collision (``restrict_stress`` off): measured (parent_stress.json) |Δρ| 2.7·10⁻⁶ and
+    """Also with a block of its own for each finer level (level 1 over 8³ of the 16³ grid,
+    level 2 over 12³ of level 1's 18³ nodes: the geometry both backends take from
+    ``shared.nesting``), and with the option that leaves the parent's covered nodes the
+    stress of their own collision (``restrict_stress`` off): measured (parent_stress.json) |Δρ| 2.7·10⁻⁶ and
     |Δv*| 2.4·10⁻⁶ between the backends, where the option itself moves the native nodes by
     9.1·10⁻⁴ and 1.3·10⁻³."""
     _native_or_skip()

@@ -57,9 +57,13 @@ def air(levels: int, steps: int) -> dict[str, Any]:
     return bench_levels(grid=41, levels=levels, steps=steps, repeats=1, threads=1)
 
 
-def flight(case: dict[str, Any]) -> dict[str, Any]:
-    """One flight as ``samara simulate`` flies it, timed around the simulation alone."""
+def flight(
+    case: dict[str, Any], weights: str = WEIGHTS, mass_model: str = "paper"
+) -> dict[str, Any]:
+    """One flight as ``samara simulate`` flies it, timed around the simulation alone (the
+    blocks flown in ``level_cells``, as ``samara simulate`` reports them)."""
     from shared.config import Settings
+    from shared.nesting import flown_cells
     from shared.schemas import InitialCondition, SimulationSpec, WeightMode
     from shared.shapes.library import load_library
     from shared.shapes.seed import shoot_seed
@@ -75,12 +79,12 @@ def flight(case: dict[str, Any]) -> dict[str, Any]:
             "level_cells": case["level_cells"],
             "steps": case["steps"],
             "record_every": max(1, min(100, case["steps"] // 10)),
-            "mass_model": "paper",
+            "mass_model": mass_model,
         },
         context=entry_context(limits=cfg.limits),
     ).refined(case["refine"], cfg.limits)
     seed = shoot_seed(
-        load_library(str(LIBRARY), cfg.library_dirs), parse_weights(WEIGHTS, WeightMode.arbitrary)
+        load_library(str(LIBRARY), cfg.library_dirs), parse_weights(weights, WeightMode.arbitrary)
     )
     t0, c0 = time.perf_counter(), time.process_time()
     traj = simulate(
@@ -94,6 +98,7 @@ def flight(case: dict[str, Any]) -> dict[str, Any]:
     d = traj.diagnostics
     updates = float(d["mlups"]) * float(d["wall_seconds"]) * 1e6
     return {
+        "level_cells": flown_cells(d),
         "steps": int(d["steps"]),
         "wall_s": wall,
         "cpu_s": cpu,
