@@ -120,6 +120,36 @@ def test_the_built_in_wing_falls_at_two_levels_as_on_the_uniform_fine_lattice() 
     assert np.linalg.norm(spin - fine_spin) < 0.02 * np.linalg.norm(fine_spin), (spin, fine_spin)
 
 
+@pytest.mark.long
+def test_seed30_flies_at_two_levels_as_on_the_uniform_lattice_twice_as_fine(
+    seeds_dir: Path,
+) -> None:
+    """natural5000's seed30 under the `paper` masses, 0.3 s released level from rest, on
+    41³ with one finer level (24 level cells, the fewest that hold it) and on uniform 81³:
+    descent and mean |ω_z| over the last 30 % within 5 %, as the project asks; uniform 41³
+    is 6 % and 45 % off (docs/data/refinement/flights.json: 1.0007 and 0.9975 at 0.3 s,
+    1.0014 and 1.0054 over 0.8 s; refinement.md §3.5). About 2 CPU minutes."""
+    from shared.schemas import ShapeWeights
+    from shared.shapes.library import load_library
+    from shared.shapes.seed import shoot_seed
+    from shared.sim.motion import tail_motion
+
+    seed = shoot_seed(
+        load_library("natural5000", [seeds_dir]), ShapeWeights(weights={"seed30": 1.0})
+    )
+    spec = SimulationSpec(mass_model="paper", steps=3000, record_every=100)
+    nested = spec.model_copy(update={"levels": 2, "level_cells": 24})
+    options = RunOptions(threads=1, kernels="native")
+    motions = {
+        name: tail_motion(simulate(seed.mesh, seed.nut, InitialCondition(), s, options=options))
+        for name, s in (("nested", nested), ("fine", spec.refined(2)))
+    }
+    for figure in ("descent_speed", "spin_rate"):
+        ratio = getattr(motions["nested"], figure) / getattr(motions["fine"], figure)
+        assert abs(ratio - 1) <= 0.05, (figure, ratio)
+    assert motions["nested"].spin_rate > 5.0  # a seed that has started to spin, not a fall
+
+
 def test_the_nut_is_counted_in_cells_of_the_finest_level() -> None:
     """The nut's sphere is NUT_RADIUS_CELLS cells of the level the seed's walls are on, so a
     nested flight and the one-level flight on the uniform lattice of the finest spacing fly
