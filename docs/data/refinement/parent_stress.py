@@ -110,12 +110,25 @@ def hybrid(depth: int | None, ghosts_see: bool) -> Iterator[None]:
         NestedNativeFluid._ghosts = _GHOSTS  # type: ignore[method-assign]
 
 
-def decay(stream: float, steps: int, windows: int = 0, **scheme: Any) -> dict[str, Any]:
-    """The vortex (16³, default block) on the nested lattice over the uniform fine one,
-    fitted over steps 100–``steps`` and 100–1000 (and in windows of ``windows`` steps)."""
+def decay(
+    stream: float,
+    steps: int,
+    windows: int = 0,
+    *,
+    u0: float = 0.02,
+    shift: float = 0.0,
+    **scheme: Any,
+) -> dict[str, Any]:
+    """The vortex (16³, default block; of amplitude ``u0``, moved by ``shift`` level-0 cells
+    along x) on the nested lattice over the uniform fine one, fitted over steps
+    100–``steps`` and 100–1000 (and in windows of ``windows`` steps)."""
     n = 16
     drift = np.array([stream, 0.0, 0.0])
-    field, energy = vortex_field(n, 0.02, drift), energy_of(drift)
+    plain, energy = vortex_field(n, u0, drift), energy_of(drift)
+
+    def field(coords: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return plain(coords + shift)
+
     fluid = nested(n, FLIGHT_TAU, periodic=True, **scheme)
     start_nested(fluid, field)
     fine = uniform(n, FLIGHT_TAU, 2, field)
