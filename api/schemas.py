@@ -12,11 +12,11 @@ from typing import Any, Generic, Self, TypeVar
 from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, model_validator
 from pydantic.functional_validators import ModelWrapValidatorHandler
 
+from shared.evaluations import TaskEvaluation
 from shared.schemas import (
     LibraryRef,
     OneOffSimulation,
     ShapeWeights,
-    TaskEvaluation,
     TaskSpec,
     TaskStatus,
     TrajectorySummary,

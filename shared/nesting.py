@@ -207,6 +207,34 @@ def largest_cells(grid: int, levels: int) -> tuple[int, ...]:
     return tuple(cells)
 
 
+def spec_updates(grid: int, levels: int, level_cells: LevelCells | str) -> int:
+    """Cell updates a level-0 step of a spec's lattice performs (``fit``: the largest
+    blocks it may take, an upper bound known before the seed is)."""
+    cells = largest_cells(grid, levels) if level_cells == "fit" else level_cells
+    assert not isinstance(cells, str)  # only "fit" is a string
+    return nest(grid, levels, cells).updates_per_step
+
+
+def refined_cells(level_cells: LevelCells | str, factor: float) -> LevelCells | str:
+    """``level_cells`` on a lattice ``factor`` times finer: each block's count times the
+    factor (``fit`` and None stay: the seed's cells grow with the lattice); InvalidInput
+    where a count is not whole."""
+    if level_cells is None or isinstance(level_cells, str):
+        return level_cells
+    counts = [level_cells] if isinstance(level_cells, int) else list(level_cells)
+    finer = []
+    for i, k in enumerate(counts):
+        value = k * factor
+        if abs(value - round(value)) > 1e-9:
+            name = "level_cells" if isinstance(level_cells, int) else f"level_cells[{i}]"
+            raise InvalidInput(
+                f"refinement factor {factor} gives {value:g} for {name} ({k} × {factor}); "
+                "it must give a whole number"
+            )
+        finer.append(round(value))
+    return finer[0] if isinstance(level_cells, int) else tuple(finer)
+
+
 def reported_cells(cells: Sequence[int]) -> int | list[int] | None:
     """The finer levels' blocks as the outputs report them: None on one level, one number
     where every finer level covers the same (one finer level among them), else a list, one

@@ -29,7 +29,7 @@ from pydantic import AfterValidator, Field, ValidationInfo, field_validator, mod
 
 from shared.contract import Contract, Finite, Vec3
 from shared.errors import InvalidInput
-from shared.nesting import MAX_LEVELS, largest_cells, nest
+from shared.nesting import MAX_LEVELS, nest, refined_cells, spec_updates
 from shared.optimizer_spec import OptimizerSpec
 
 Arch = Literal["cpu", "cuda", "auto"]
@@ -188,6 +188,10 @@ class PrototypeMasses(Contract):
     wire_density: Finite = Field(0.0, ge=0, description="the wire's mass per length, kg/m")
 
 
+_Block = Annotated[int, Field(ge=2)]
+"""A finer level's block: nodes of its parent along an edge."""
+
+
 class SimulationSpec(Contract):
     """Physical and numerical settings of one flight simulation (docs/architecture.md §5 defaults)."""
 
@@ -247,12 +251,7 @@ class SimulationSpec(Contract):
         description="nested lattice levels: each one past the first halves the spacing and "
         "time step over a centred cube (shared.nesting, docs/studies/refinement.md)",
     )
-    level_cells: (
-        Annotated[int, Field(ge=2)]
-        | tuple[Annotated[int, Field(ge=2)], ...]
-        | Literal["fit"]
-        | None
-    ) = Field(
+    level_cells: _Block | tuple[_Block, ...] | Literal["fit"] | None = Field(
         None,
         description="nodes of its parent each finer level covers along an edge, even: one "
         "number for every finer level, or one a finer level, coarsest first (None: the "
@@ -309,10 +308,7 @@ class SimulationSpec(Contract):
     @property
     def cost(self) -> float:
         """The cell updates one run of this spec performs (fit: the largest blocks it takes)."""
-        blocks = self.level_cells
-        cells = largest_cells(self.grid, self.levels) if blocks == "fit" else blocks
-        nesting = nest(self.grid, self.levels, cells)
-        return float(nesting.updates_per_step) * self.steps
+        return float(spec_updates(self.grid, self.levels, self.level_cells)) * self.steps
 
     def refined(self, factor: float, limits: Any = None) -> SimulationSpec:
         """The same flight on a lattice ``factor`` times finer in space and time.
@@ -330,17 +326,11 @@ class SimulationSpec(Contract):
             "steps": self.steps * factor,
             "record_every": self.record_every * factor,
         }
-        blocks = self.level_cells
-        if isinstance(blocks, int):  # fit stays fit: the seed's cells grow too
-            counts["level_cells"] = blocks * factor
-        elif isinstance(blocks, tuple):
-            counts |= {f"level_cells[{i}]": k * factor for i, k in enumerate(blocks)}
         for name, value in counts.items():
             if abs(value - round(value)) > 1e-9:
                 raise InvalidInput(
                     f"refinement factor {factor} gives {value:g} for {name} "
-                    f"({getattr(self, name, f'{value / factor:g}')} × {factor}); it must give a "
-                    "whole number"
+                    f"({getattr(self, name)} × {factor}); it must give a whole number"
                 )
         finer = self.model_dump() | {
             "grid": round(counts["grid"]) + 1,
@@ -349,13 +339,8 @@ class SimulationSpec(Contract):
             "cells_per_unit": self.cells_per_unit * factor,
             "steps": round(counts["steps"]),
             "record_every": round(counts["record_every"]),
+            "level_cells": refined_cells(self.level_cells, factor),
         }
-        if isinstance(blocks, int):
-            finer["level_cells"] = round(counts["level_cells"])
-        elif isinstance(blocks, tuple):
-            finer["level_cells"] = tuple(
-                round(counts[f"level_cells[{i}]"]) for i in range(len(blocks))
-            )
         return SimulationSpec.model_validate(finer, context={"limits": limits})
 
 
@@ -539,47 +524,6 @@ class TrajectorySummary(Contract):
     t: list[float] = Field(default_factory=list)
     position: list[tuple[float, float, float]] = Field(default_factory=list)
     angular_velocity: list[tuple[float, float, float]] = Field(default_factory=list)
-
-
-Verdict = Literal["better", "worse", "not distinguishable"]
-"""A paired comparison's verdict (``services.paired``): better only where its 95 % interval
-lies wholly below zero."""
-
-
-class PairedComparison(Contract):
-    """One design against a reference over the launches both flew (``services.paired``)."""
-
-    reference: str = Field(min_length=1, max_length=200, pattern=DISPLAY_NAME_PATTERN)
-    """The reference design's label: ``base:NAME`` or ``start``."""
-    pairs: int = Field(ge=0)
-    mean_difference: Finite | None = None
-    relative_change: Finite | None = None
-    ci95: tuple[Finite, Finite] | None = Field(None, description="of the relative change")
-    p_value: float | None = Field(None, ge=0.0, le=1.0)
-    verdict: Verdict
-
-
-class DesignEvaluation(Contract):
-    """One design of an evaluation: its mean loss and spread over its re-flights."""
-
-    label: str = Field(min_length=1, max_length=200, pattern=DISPLAY_NAME_PATTERN)
-    weights: dict[str, Finite] = Field(default_factory=dict, max_length=64)
-    mean: Finite | None = None
-    spread: Finite | None = None
-    done: int = Field(ge=0)
-    flights: int = Field(ge=0)
-
-
-class TaskEvaluation(Contract):
-    """A task's evaluation as a study reports it to the task's server: every design flown
-    again under the same fresh α, and the optimised design's paired comparisons."""
-
-    reflights: int = Field(ge=1, le=10_000)
-    designs: list[DesignEvaluation] = Field(max_length=200)
-    best_base: str | None = Field(None, max_length=200)
-    comparison: PairedComparison | None = None
-    """The optimised design against the best base."""
-    against_start: PairedComparison | None = None
 
 
 INFEASIBLE_METRIC = "infeasible"

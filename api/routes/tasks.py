@@ -10,7 +10,8 @@ from fastapi import APIRouter, Query, status
 from api.deps import OwnedTaskDep, OwnerDep, ServicesDep
 from api.schemas import IterationPoint, Page, TaskCreate, TaskCreated, TaskHistory, TaskPublic
 from services.submission import submit_task
-from shared.schemas import FINAL_SAMPLE_STATUSES, TaskEvaluation, TaskStatus
+from shared.evaluations import TaskEvaluation
+from shared.schemas import FINAL_SAMPLE_STATUSES, TaskStatus
 from shared.store import samples, tasks
 
 router = APIRouter(prefix="/tasks", tags=["tasks"])

@@ -16,13 +16,13 @@ from typing import Any
 import numpy as np
 
 from shared.errors import InvalidInput
+from shared.evaluations import TaskEvaluation
 from shared.schemas import (
     InitialCondition,
     LossSpec,
     SampleSpec,
     ShapeWeights,
     SimulationSpec,
-    TaskEvaluation,
     TaskSpec,
     WeightMode,
 )

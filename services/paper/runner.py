@@ -32,12 +32,12 @@ from services.paper.evaluation import (
 )
 from services.paper.experiments import Experiment
 from shared.errors import Conflict
+from shared.evaluations import TaskEvaluation
 from shared.schemas import (
     FINAL_SAMPLE_STATUSES,
     InitialCondition,
     SampleSpec,
     ShapeWeights,
-    TaskEvaluation,
     TaskSpec,
     WeightMode,
 )

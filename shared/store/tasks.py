@@ -15,7 +15,8 @@ from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
 from shared.errors import Conflict, NotFound
-from shared.schemas import FINAL_TASK_STATUSES, TaskEvaluation, TaskSpec
+from shared.evaluations import TaskEvaluation
+from shared.schemas import FINAL_TASK_STATUSES, TaskSpec
 from shared.store.models import OptimizerStateRow, TaskRow
 
 ACTIVE_TASK_STATUSES: frozenset[str] = frozenset({"pending", "running"})

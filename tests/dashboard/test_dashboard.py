@@ -138,7 +138,8 @@ def test_page_loads_task_appears_and_its_curve_updates(server: dict[str, Any], p
 def test_the_task_page_shows_the_evaluation_and_its_verdict(
     server: dict[str, Any], page: Any
 ) -> None:
-    from shared.schemas import TaskEvaluation, TaskSpec
+    from shared.evaluations import TaskEvaluation
+    from shared.schemas import TaskSpec
 
     store: Store = server["store"]
     with store.session() as s:

@@ -27,7 +27,8 @@ from services.paper.robustness import (
 )
 from services.paper.runner import TaskOutcome
 from shared.errors import InvalidInput
-from shared.schemas import SampleSpec, ShapeWeights, TaskEvaluation, TaskSpec
+from shared.evaluations import TaskEvaluation
+from shared.schemas import SampleSpec, ShapeWeights, TaskSpec
 from shared.shapes.library import BUILTIN_DIR
 from shared.tasks import alpha_for, nominal_alpha
 
