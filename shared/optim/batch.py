@@ -22,7 +22,13 @@ from shared.optim.base import Evaluation, Optimizer, Sample
 from shared.optim.codec import decode_rng, encode_rng
 from shared.optim.space import WeightSpace
 from shared.optimizer_spec import LEGACY_OPTIMIZER_DEFAULTS, OptimizerOptions
-from shared.schemas import InitialCondition, OptimizerRole, ShapeWeights, TaskSpec
+from shared.schemas import (
+    INFEASIBLE_METRIC,
+    InitialCondition,
+    OptimizerRole,
+    ShapeWeights,
+    TaskSpec,
+)
 from shared.tasks.resolve import alpha_for, check_task_spec
 from shared.tasks.sampling import nominal_alpha, sample_alpha
 
@@ -164,8 +170,10 @@ class BatchOptimizer(Optimizer):
     def _load_impl(self, state: dict[str, Any]) -> None:
         """Inverse of :meth:`_impl_state`."""
 
-    def _redraw(self, candidate: Candidate) -> Point | None:
-        """A replacement for a diverged candidate (only called within ``max_redraws``)."""
+    def _redraw(self, candidate: Candidate, refused: bool) -> Point | None:
+        """A replacement for a candidate that gave no loss (only called within
+        ``max_redraws``); ``refused``: its design was refused as infeasible, for its shape
+        whatever the launch, so the same point would be refused again."""
         return None
 
     @property
@@ -211,7 +219,7 @@ class BatchOptimizer(Optimizer):
             loss = _finite_loss(evaluation)
             self._told += 1
             if loss is None and self._redraw_round < self.max_redraws:
-                point = self._redraw(candidate)
+                point = self._redraw(candidate, bool(evaluation.metrics.get(INFEASIBLE_METRIC)))
                 if point is not None:
                     replacements.append(point)
                     replaced.append(candidate)

@@ -113,9 +113,9 @@ class ZeroGradsOptimizer(BatchOptimizer):
             points.append(self._probe(eps))
         return points
 
-    def _redraw(self, candidate: Candidate) -> Point | None:
-        if candidate.sample.role == "center":
-            return Point(candidate.x.copy(), "center", candidate.meta)
+    def _redraw(self, candidate: Candidate, refused: bool) -> Point | None:
+        if candidate.sample.role == "center":  # the same point under a fresh launch
+            return None if refused else Point(candidate.x.copy(), "center", candidate.meta)
         return self._probe(self._rng.standard_normal(self.space.dim))
 
     # -- learning ----------------------------------------------------------------------
