@@ -85,6 +85,10 @@ class SimulationDiverged(SamaraError):
         return (type(self), (self.reason, self.step, self.detail))
 
 
+SHAPE_REASONS: frozenset[str] = frozenset({"size", "self-intersection"})
+"""The reasons of :class:`InfeasibleDesign` that belong to the shape, not to the launch."""
+
+
 class InfeasibleDesign(SamaraError):
     """A design that cannot be flown as asked: too big for the lattice, a self-intersecting shell.
 
@@ -96,6 +100,11 @@ class InfeasibleDesign(SamaraError):
     def __init__(self, reason: str, message: str) -> None:
         self.reason = reason
         super().__init__(message)
+
+    @property
+    def of_the_shape(self) -> bool:
+        """Refused for the shape itself (size, self-intersection), whatever the launch."""
+        return self.reason in SHAPE_REASONS
 
     def __reduce__(self) -> tuple[type, tuple[str, str]]:
         return (type(self), (self.reason, str(self)))

@@ -532,6 +532,11 @@ status is ``failed`` and its error the reason, yet like a diverged flight it tel
 design, not about the system; optimisers see it as infeasible and the task's failure count
 leaves it out."""
 
+SHAPE_INFEASIBLE_METRIC = "infeasible_shape"
+"""The metric (1.0) beside :data:`INFEASIBLE_METRIC` where the refusal is the shape's own (too
+big for the lattice, self-intersecting), whatever the launch: the same design under another
+launch is refused again. A launch above the Mach limit is not: another launch may fly."""
+
 
 class SampleResult(Contract):
     """What a worker reports for one sample."""

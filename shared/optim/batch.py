@@ -23,7 +23,7 @@ from shared.optim.codec import decode_rng, encode_rng
 from shared.optim.space import WeightSpace
 from shared.optimizer_spec import LEGACY_OPTIMIZER_DEFAULTS, OptimizerOptions
 from shared.schemas import (
-    INFEASIBLE_METRIC,
+    SHAPE_INFEASIBLE_METRIC,
     InitialCondition,
     OptimizerRole,
     ShapeWeights,
@@ -172,8 +172,8 @@ class BatchOptimizer(Optimizer):
 
     def _redraw(self, candidate: Candidate, refused: bool) -> Point | None:
         """A replacement for a candidate that gave no loss (only called within
-        ``max_redraws``); ``refused``: its design was refused as infeasible, for its shape
-        whatever the launch, so the same point would be refused again."""
+        ``max_redraws``); ``refused``: its design was refused for its shape, whatever the
+        launch (``SHAPE_INFEASIBLE_METRIC``), so the same point would be refused again."""
         return None
 
     @property
@@ -219,7 +219,8 @@ class BatchOptimizer(Optimizer):
             loss = _finite_loss(evaluation)
             self._told += 1
             if loss is None and self._redraw_round < self.max_redraws:
-                point = self._redraw(candidate, bool(evaluation.metrics.get(INFEASIBLE_METRIC)))
+                refused = bool(evaluation.metrics.get(SHAPE_INFEASIBLE_METRIC))
+                point = self._redraw(candidate, refused)
                 if point is not None:
                     replacements.append(point)
                     replaced.append(candidate)

@@ -22,6 +22,7 @@ import numpy as np
 from shared.errors import InfeasibleDesign, InvalidInput, SamaraError, SimulationDiverged
 from shared.schemas import (
     INFEASIBLE_METRIC,
+    SHAPE_INFEASIBLE_METRIC,
     DesignPoint,
     SampleResult,
     SampleSpec,
@@ -148,9 +149,10 @@ def evaluate_sample(
     except SimulationDiverged as exc:
         return outcome("diverged", error=str(exc), metrics={"diverged_step": float(exc.step)})
     except InfeasibleDesign as exc:
-        return outcome(
-            "failed", error=f"{type(exc).__name__}: {exc}", metrics={INFEASIBLE_METRIC: 1.0}
+        refused = {INFEASIBLE_METRIC: 1.0} | (
+            {SHAPE_INFEASIBLE_METRIC: 1.0} if exc.of_the_shape else {}
         )
+        return outcome("failed", error=f"{type(exc).__name__}: {exc}", metrics=refused)
     except SamaraError as exc:
         return outcome("failed", error=f"{type(exc).__name__}: {exc}")
     loss = task.loss(trajectory, spec.loss.terms, spec.loss.form)

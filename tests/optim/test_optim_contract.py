@@ -99,9 +99,9 @@ def test_zerograds_redraws_diverged_probes_then_gives_up() -> None:
 
 
 def test_zerograds_redraws_a_refused_probe_but_not_a_refused_centre() -> None:
-    """A design refused as infeasible (its shape, whatever the launch) would be refused
-    again at the same point: a probe is drawn anew, the centre is not flown again."""
-    from shared.schemas import INFEASIBLE_METRIC
+    """A design refused for its shape (whatever the launch) would be refused again at the
+    same point: a probe is drawn anew, the centre is not flown again."""
+    from shared.schemas import INFEASIBLE_METRIC, SHAPE_INFEASIBLE_METRIC
 
     spec = task_spec("zerograds", iterations=2, surrogate_steps=10, max_redraws=2)
     opt = make_optimizer(spec)
@@ -109,7 +109,9 @@ def test_zerograds_redraws_a_refused_probe_but_not_a_refused_centre() -> None:
     refused = {"it0-c", "it0-p1"}
     opt.tell(
         [
-            Evaluation(e.sample, "failed", metrics={INFEASIBLE_METRIC: 1.0})
+            Evaluation(
+                e.sample, "failed", metrics={INFEASIBLE_METRIC: 1.0, SHAPE_INFEASIBLE_METRIC: 1.0}
+            )
             if e.sample.key in refused
             else e
             for e in evaluate(spec, first)

@@ -12,6 +12,7 @@ from shared.errors import SimulationDiverged
 from shared.optim import Evaluation, make_optimizer, restore_optimizer
 from shared.schemas import (
     INFEASIBLE_METRIC,
+    SHAPE_INFEASIBLE_METRIC,
     InitialCondition,
     LossSpec,
     SampleSpec,
@@ -135,7 +136,8 @@ def test_a_design_too_big_for_the_lattice_fails_as_infeasible() -> None:
     result = evaluate_sample(_spec(simulation=too_small))
     assert result.status == "failed" and result.loss is None
     assert "InfeasibleDesign" in (result.error or "") and "does not fit" in (result.error or "")
-    assert result.metrics == {INFEASIBLE_METRIC: 1.0} and "simulate" not in result.timings
+    assert result.metrics == {INFEASIBLE_METRIC: 1.0, SHAPE_INFEASIBLE_METRIC: 1.0}
+    assert "simulate" not in result.timings  # refused for its shape, before it flew
     sample = Sample("it0-c", 0, "center", _spec().weights, InitialCondition())
     told = Evaluation(sample, result.status, result.loss, result.metrics)  # type: ignore[arg-type]
     assert told.infeasible and Evaluation(sample, "diverged").infeasible
@@ -154,7 +156,7 @@ def test_the_optimiser_treats_an_infeasible_sample_as_a_diverged_one() -> None:
     runs = []
     for bad in (
         {"status": "diverged"},
-        {"status": "failed", "metrics": {INFEASIBLE_METRIC: 1.0}},
+        {"status": "failed", "metrics": {INFEASIBLE_METRIC: 1.0, SHAPE_INFEASIBLE_METRIC: 1.0}},
     ):
         opt = make_optimizer(spec)
         asked = []
