@@ -12,20 +12,11 @@ from shared.errors import ConfigurationError, InvalidInput, SamaraError
 from shared.nesting import center_of, nest
 from shared.sim.testing import drive_frame, taylor_green
 
-pytestmark = pytest.mark.usefixtures("native")
+pytestmark = pytest.mark.usefixtures("native_kernels")
 
 STREAM = np.array([0.05, 0.0, 0.0])
 """A far field of 2.5 m/s at the defaults, along x: it carries the vortex across the
 interface."""
-
-
-@pytest.fixture(scope="module")
-def native() -> None:
-    from shared.sim.backends import BACKENDS
-
-    reason = BACKENDS["native"]().why_not("cpu")
-    if reason is not None:
-        pytest.skip(reason)
 
 
 def _nested(n: int, tau: float, levels: int = 2, **kw: Any) -> Any:

@@ -28,19 +28,10 @@ from shared.sim.testing import (
     flat_plate,
 )
 
-pytestmark = pytest.mark.usefixtures("native")
+pytestmark = pytest.mark.usefixtures("native_kernels")
 
 FLIGHT_TAU = 0.50018
 """τ of the flights' air (dx 5 mm, dt 0.1 ms)."""
-
-
-@pytest.fixture(scope="module")
-def native() -> None:
-    from shared.sim.backends import BACKENDS
-
-    reason = BACKENDS["native"]().why_not("cpu")
-    if reason is not None:
-        pytest.skip(reason)
 
 
 # -- the held plate ---------------------------------------------------------------------
