@@ -141,14 +141,20 @@ def _fit_in_workers(
     workers: int,
     on_target: Callable[[str, int, int], None] | None,
 ) -> list[dict[str, Any]]:
-    """The rows of ``targets`` fitted by ``workers`` fresh processes (spawned: a fork would
-    carry this process's threads and torch state), in the targets' order."""
+    """The rows of ``targets`` fitted by ``workers`` processes at a time, a fresh one for each
+    target (spawned: a fork would carry this process's threads and torch state; fresh: a
+    process that has fitted one target keeps its peak memory, and a remeshed target's fit
+    peaks at several GB), in the targets' order."""
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
     context = multiprocessing.get_context("spawn")
     with ProcessPoolExecutor(
-        workers, mp_context=context, initializer=_start_worker, initargs=(str(library.path),)
+        workers,
+        mp_context=context,
+        initializer=_start_worker,
+        initargs=(str(library.path),),
+        max_tasks_per_child=1,
     ) as pool:
         futures = {pool.submit(_fit_in_worker, t, settings): i for i, t in enumerate(targets)}
         rows: list[dict[str, Any] | None] = [None] * len(targets)
