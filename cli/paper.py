@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import json
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from types import SimpleNamespace
@@ -152,11 +152,11 @@ class PoolStudy:
         pass
 
 
-def runner_for(config: Any) -> Any:
+def runner_for(config: Any, processes: int = 0) -> Any:
     # The studies' JobRunner, on the study's own store.
     from services.study import JobRunner
 
-    return lambda store: JobRunner(config, store=store)
+    return lambda store: JobRunner(config, store=store, processes=processes)
 
 
 def _files(report: dict[str, Any]) -> list[str]:
@@ -201,6 +201,22 @@ class StudyRequest:
     api: str | None
     token: str | None
     reflights: int
+    processes: int = 0
+    """Worker processes of an embedded study's local pool; 0: its flights run in this
+    process, one at a time."""
+
+    def embedded(self, tasks: Sequence[TaskSpec] = ()) -> Any:
+        """The study's own store in its folder, its flights run here or by the local pool."""
+        from services.paper.runner import EmbeddedStudy
+
+        return EmbeddedStudy(
+            self.config,
+            self.folder,
+            runner_for(self.config, self.processes),
+            self.on_iteration,
+            tasks,
+            processes=self.processes,
+        )
 
     def progress(self, text: str) -> None:
         typer.echo(text, err=True)
@@ -230,6 +246,7 @@ class StudyRequest:
             f"pool at {self.api}"
             if self.api is not None
             else "embedded: SQLite store, inline executor"
+            + (f", {self.processes} worker processes" if self.processes else "")
         )
         report["out"] = str(self.folder)
         name = "robustness.txt" if report.get("study") == "robustness" else "reevaluation.txt"
@@ -239,6 +256,17 @@ class StudyRequest:
         return report
 
 
+def _study_settings(processes: int) -> Any:
+    """The settings, with the cores shared out among ``processes`` worker processes where
+    SAMARA_CPU_THREADS does not say how many threads each flight takes."""
+    config = settings()
+    if processes == 1 or config.cpu_threads is not None:
+        return config
+    from shared.threads import available_cores
+
+    return config.model_copy(update={"cpu_threads": max(1, available_cores() // processes)})
+
+
 def _paper_study(
     request: StudyRequest, validate: int | None, validate_at: str | None = None
 ) -> dict[str, Any]:
@@ -246,14 +274,10 @@ def _paper_study(
     the report."""
     from services.paper.figures import write_figures
     from services.paper.report import evaluation_table
-    from services.paper.runner import EmbeddedStudy, run_study
+    from services.paper.runner import run_study
 
-    spec, config = request.spec, request.config
-    backend: Any = (
-        request.pool(request.folder)
-        if request.api is not None
-        else EmbeddedStudy(config, request.folder, runner_for(config), request.on_iteration)
-    )
+    spec = request.spec
+    backend: Any = request.pool(request.folder) if request.api is not None else request.embedded()
     try:
         report, outcome, designs, flights = run_study(
             request.experiment,
@@ -291,18 +315,15 @@ def _robustness_study(request: StudyRequest) -> dict[str, Any]:
         robustness_table,
         run_robustness,
     )
-    from services.paper.runner import EmbeddedStudy
 
-    spec, config, folder = request.spec, request.config, request.folder
+    spec, folder = request.spec, request.folder
     backends: dict[str, Any] = {}
     if request.api is not None:
         for arm in ARMS:
             (folder / arm).mkdir(parents=True, exist_ok=True)
             backends[arm] = request.pool(folder / arm)
     else:
-        tasks = list(arm_tasks(spec).values())
-        shared = EmbeddedStudy(config, folder, runner_for(config), request.on_iteration, tasks)
-        backends = dict.fromkeys(ARMS, shared)
+        backends = dict.fromkeys(ARMS, request.embedded(list(arm_tasks(spec).values())))
     try:
         report, outcomes, designs, flights = run_robustness(
             request.experiment,
@@ -374,6 +395,13 @@ def study_paper(
     ),
     api: str | None = typer.Option(None, "--api", help="a samara server: run on its pool"),
     token: str | None = typer.Option(None, "--token", envvar="SAMARA_TOKEN", help="API token"),
+    processes: int = typer.Option(
+        1,
+        "--processes",
+        help="flights at once, each in a worker process of its own (embedded studies; "
+        "SAMARA_CPU_THREADS threads each, or the cores shared out) [default: 1, in this "
+        "process]",
+    ),
     as_json: bool = typer.Option(False, "--json", help="print one JSON object"),
 ) -> None:
     """Run one of the paper's experiments and re-fly its designs under fresh α."""
@@ -405,11 +433,23 @@ def study_paper(
             arm_tasks(spec)  # refused before any folder exists
         if api is not None and not token:
             raise InvalidInput("--api needs --token (or SAMARA_TOKEN)")
+        if processes < 1:
+            raise InvalidInput(f"--processes must be at least 1, not {processes}")
+        if api is not None and processes > 1:
+            raise InvalidInput("--processes is for embedded studies; a pool's workers fly --api's")
         suffix = "" if configuration.name == DEFAULT_COLUMN else f"-{configuration.name}"
         suffix += "-robustness" if robustness else ""
         folder = out if out is not None else Path("out") / f"paper-{chosen.name}{suffix}"
         request = StudyRequest(
-            chosen, spec, folder, settings(), configuration.name, api, token, reflights
+            chosen,
+            spec,
+            folder,
+            _study_settings(processes),
+            configuration.name,
+            api,
+            token,
+            reflights,
+            0 if processes == 1 else processes,
         )
         with study_lock(folder):
             report = (

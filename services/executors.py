@@ -12,7 +12,7 @@ import contextlib
 import logging
 from abc import ABC, abstractmethod
 from collections import deque
-from concurrent.futures import Future, ProcessPoolExecutor
+from concurrent.futures import Future, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from typing import Any
 
@@ -159,6 +159,16 @@ class InlineExecutor(Executor):
                 if future.exception() is not None:
                     log.error("pool job %s raised: %s", job_id, future.exception())
                 ran += 1
+        return ran
+
+    def drain(self) -> int:
+        """Run every job submitted so far to its end: those waiting here in this process,
+        and wait for the pool's; how many ran. (:meth:`pump` counts only the pool's jobs that
+        have finished, so a loop on it ends while the pool's are still running.)"""
+        ran = self.pump()
+        if self._futures:
+            wait(list(self._futures.values()))
+            ran += self.pump()
         return ran
 
     def lost(self, job_ids: list[str]) -> set[str]:

@@ -47,9 +47,10 @@ class JobRunner:
     """Runs sample specs as jobs: embedded store, inline executor, the worker's job function,
     by the coordinator's own path (:func:`services.dispatch.submit_samples`)."""
 
-    def __init__(self, config: Settings, store: Any = None) -> None:
+    def __init__(self, config: Settings, store: Any = None, processes: int = 0) -> None:
         """``store``: run against that store (a study's own, left open) instead of a
-        throw-away one."""
+        throw-away one; ``processes``: as :class:`services.executors.InlineExecutor`'s (0:
+        the jobs run in this process, one at a time)."""
         from services.executors import InlineExecutor
         from shared.store import Store
 
@@ -59,7 +60,7 @@ class JobRunner:
             store = Store(f"sqlite:///{Path(self._folder.name) / 'study.db'}")
             store.migrate()
         self.store = store
-        self.executor = InlineExecutor(config, self.store)
+        self.executor = InlineExecutor(config, self.store, processes=processes)
 
     def run(self, specs: list[SampleSpec]) -> dict[str, dict[str, Any]]:
         """Status, loss and error of each spec's row once its job ran, by sample id."""
@@ -86,8 +87,7 @@ class JobRunner:
             [x for x in specs if x.sample_id in stranded],
             enqueue={k: n + 1 for k, n in stranded.items()},
         )
-        while self.executor.pump():
-            pass
+        self.executor.drain()
         with self.store.reader() as s:
             rows = {x.sample_id: samples.get_sample(s, x.sample_id) for x in specs}
         return {k: {"status": r.status, "loss": r.loss, "error": r.error} for k, r in rows.items()}

@@ -131,6 +131,10 @@ class EmbeddedStudy:
     Only one process holds a study folder (:func:`study_lock`), so at start every sample
     the store has as unfinished belongs to a process that died: they go back to the queue.
 
+    ``processes`` > 0: the design task's flights run in that many worker processes of a
+    local pool (:class:`services.executors.InlineExecutor`), a batch of an iteration at once;
+    the re-flights take ``runner`` as it was made.
+
     A folder holds one study's tasks: the one :meth:`run_task` is given, or each of
     ``tasks`` for a study of several (a robustness comparison runs two); a task of any
     other spec in the store is a Conflict, so that a folder is never silently reused for
@@ -144,6 +148,7 @@ class EmbeddedStudy:
         runner_for: Callable[[Any], SpecRunner],
         on_iteration: Callable[[Any], None] | None = None,
         tasks: Sequence[TaskSpec] = (),
+        processes: int = 0,
     ) -> None:
         from sqlalchemy import select
 
@@ -158,6 +163,7 @@ class EmbeddedStudy:
         self.on_iteration = on_iteration
         self._runner_for = runner_for
         self._tasks = [t.model_dump(mode="json") for t in tasks]
+        self.processes = processes
         with self.store.session() as s:
             stale = s.scalars(
                 select(SampleRow.id).where(SampleRow.status.not_in(FINAL_SAMPLE_STATUSES))
@@ -196,7 +202,7 @@ class EmbeddedStudy:
             task_id = submit_task(self.store, self.settings, self.catalog, STUDY_OWNER, spec).id
         else:
             log.info("study: task %s found in the store, continuing it", task_id)
-        executor = InlineExecutor(self.settings, self.store)
+        executor = InlineExecutor(self.settings, self.store, processes=self.processes)
         try:
             coordinator = Coordinator(
                 self.store, executor, self.settings, on_iteration=self.on_iteration

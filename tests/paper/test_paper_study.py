@@ -315,6 +315,11 @@ def test_bad_input_exits_2_with_a_message(tmp_path: Path) -> None:
         (["spin", "--validate", "2", "--validate-at", "fine"], "unknown fidelity 'fine'"),
         (["spin", "--api", "http://127.0.0.1:9"], "--api needs --token"),
         (["spin", "--api", "http://127.0.0.1:9", "--token", "t"], "cannot reach"),
+        (["spin", "--processes", "0"], "--processes must be at least 1, not 0"),
+        (
+            ["spin", "--api", "http://127.0.0.1:9", "--token", "t", "--processes", "2"],
+            "--processes is for embedded studies",
+        ),
     ):
         result = _cli(*args, "--out", out, "--json")
         assert result.exit_code == 2, (args, result.output)  # type: ignore[attr-defined]
@@ -390,6 +395,31 @@ def test_tiny_study_end_to_end(tmp_path: Path) -> None:
     with sqlite3.connect(out / "study.db") as con:
         (kept,) = con.execute("SELECT evaluation FROM tasks").fetchone()
     assert json.loads(kept)["comparison"]["verdict"] == comparison["verdict"]
+
+
+@needs_builtin
+@pytest.mark.slow
+def test_a_study_on_worker_processes_reports_what_one_process_does(tmp_path: Path) -> None:
+    task = str(_tiny(tmp_path))
+    reports = {}
+    for processes in ("1", "2"):
+        out = tmp_path / f"study-{processes}"
+        result = _cli(
+            "spin", "--task", task, "--reflights", "2", "--out", str(out), "--json",
+            "--processes", processes,
+        )  # fmt: skip
+        assert result.exit_code == 0, result.output  # type: ignore[attr-defined]
+        reports[processes] = json.loads(result.stdout)  # type: ignore[attr-defined]
+        with sqlite3.connect(out / "study.db") as con:
+            workers = {
+                r[0] for r in con.execute("SELECT worker FROM samples WHERE task_id IS NOT NULL")
+            }
+        # a worker's name is host.pid.random: the design task's flights ran in this process
+        # or, with --processes 2, in the pool's
+        pids = {int(w.split(".")[-2]) for w in workers}
+        assert (pids == {os.getpid()}) is (processes == "1"), (processes, workers)
+    one, two = reports["1"], reports["2"]
+    assert one["evaluation"] == two["evaluation"] and one["samples"] == two["samples"]
 
 
 def _rows(db: Path) -> dict[str, tuple[str, float | None]]:
