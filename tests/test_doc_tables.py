@@ -236,6 +236,45 @@ def test_the_divergence_sweep_sets_each_seeds_mass_models_side_by_side_and_count
     ]
 
 
+def test_the_convergence_table_sets_the_levels_side_by_side_with_the_richardson_estimates(
+    tmp_path: Path,
+) -> None:
+    def flew(descent: float, spin: float, sign: int, auto: bool = False) -> dict[str, object]:
+        return {"outcome": "flew", "descent": descent, "spin": spin, "spin_sign": sign,
+                "coning_deg": 21.4, "autorotates": auto}  # fmt: skip
+
+    study = {
+        "flights": [
+            {"seed": "seed90", "mass_model": "natural",
+             "levels": {"1": flew(1.9, 13.0, 1), "2": flew(1.7, 22.0, 1, True),
+                        "3": flew(1.65, 25.0, 1, True)},
+             "richardson": {"descent": {"verdict": "monotone", "order": 2.0, "limit": 1.633},
+                            "spin": {"verdict": "monotone", "order": 1.58, "limit": 26.5}}},
+            {"seed": "seed100", "mass_model": "paper",
+             "levels": {"1": {"outcome": "infeasible", "message": "it does not fit the box"},
+                        "2": flew(2.1, 4.0, 0)},
+             "richardson": {"descent": None, "spin": None}},
+        ],
+        "counts": {"natural": {"1": {"flown": 7, "autorotate": 1},
+                               "2": {"flown": 7, "autorotate": 3}}},
+    }  # fmt: skip
+    (tmp_path / "c.json").write_text(json.dumps(study))
+    rows = render("convergence", Path("c.json"), tmp_path).splitlines()
+    assert rows[0] == "| seed | masses | 1 level (41³) | 2 levels | 3 levels | converged |"
+    assert rows[2] == (
+        "| seed90 | `natural` | 1.90 m/s, 13.0 rad/s (+), 21° | **1.70 m/s, 22.0 rad/s (+), 21°** "
+        "| **1.65 m/s, 25.0 rad/s (+), 21°** "
+        "| descent 1.63 m/s (order 2.0); spin 26.5 rad/s (order 1.6) |"
+    )
+    assert rows[3] == (
+        "| seed100 | `paper` | does not fit the lattice "
+        "| 2.10 m/s, 4.0 rad/s (sense not held), 21° | not flown | – |"
+    )
+    counts = render("convergence-counts", Path("c.json"), tmp_path).splitlines()
+    assert counts[0] == "| mass model | 1 level | 2 levels |"
+    assert counts[2] == "| `natural` | 1 of 7 | 3 of 7 |"
+
+
 def _anatomy_seed(key: str, found: bool, coms: tuple[float, float, float]) -> dict[str, object]:
     models = {
         m: {"nut_along_span": 0.05 * i, "com_along_span": c}

@@ -37,6 +37,8 @@ from services.doc_tables.paper import (
     read_overview,
 )
 from services.doc_tables.studies import (
+    convergence_counts,
+    convergence_study,
     divergence_summary,
     divergence_sweep,
     fidelity_study,
@@ -105,6 +107,10 @@ TABLE_KINDS: dict[str, TableKind] = {
         TableKind("divergence-sweep", "docs/data/divergence/collect.py's JSON", divergence_sweep),
         TableKind(
             "divergence-summary", "docs/data/divergence/collect.py's JSON", divergence_summary
+        ),
+        TableKind("convergence", "docs/data/convergence/collect.py's JSON", convergence_study),
+        TableKind(
+            "convergence-counts", "docs/data/convergence/collect.py's JSON", convergence_counts
         ),
         TableKind(
             "lbm-bench",

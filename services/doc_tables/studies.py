@@ -299,3 +299,69 @@ def lbm_bench(runs: list[dict[str, Any]]) -> str:
         "load average",
     )
     return table(header, rows)
+
+
+def _convergence_cell(flight: dict[str, Any] | None) -> str:
+    """One flight of the convergence study: descent, spin with its sense where held, coning;
+    bold where it autorotates; why not where it did not fly."""
+    if flight is None:
+        return "not flown"
+    if flight["outcome"] != "flew":
+        message = flight.get("message") or ""
+        if "does not fit" in message:
+            return "does not fit the lattice"
+        return f"**{flight['outcome']}**".replace("|", "\\|")
+    sense = {1: " (+)", -1: " (−)"}.get(flight["spin_sign"], " (sense not held)")
+    cell = (
+        f"{number(flight['descent'], 2)} m/s, {number(flight['spin'], 1)} rad/s{sense}, "
+        f"{number(flight['coning_deg'], 0)}°"
+    )
+    return f"**{cell}**" if flight["autorotates"] else cell
+
+
+def _richardson_cell(estimates: dict[str, dict[str, Any] | None]) -> str:
+    parts = []
+    for name, unit, digits in (("descent", "m/s", 2), ("spin", "rad/s", 1)):
+        got = estimates.get(name)
+        if got is None:
+            continue
+        if got["limit"] is None:
+            parts.append(f"{name}: {got['verdict']}")
+        elif got["order"] is None:
+            parts.append(f"{name} {number(got['limit'], digits)} {unit} ({got['verdict']})")
+        else:
+            parts.append(
+                f"{name} {number(got['limit'], digits)} {unit} (order {number(got['order'], 1)})"
+            )
+    return "; ".join(parts) if parts else "–"
+
+
+def convergence_study(study: dict[str, Any]) -> str:
+    """``docs/data/convergence/collect.py``'s JSON: a row per seed and mass model, a column
+    per number of levels (tail descent, mean |ω_z| and its sense, coning; bold where it
+    autorotates), and the Richardson estimates where all three levels flew."""
+    levels = sorted({int(n) for f in study["flights"] for n in f["levels"]})
+    rows: list[tuple[object, ...]] = [
+        (
+            f["seed"],
+            f"`{f['mass_model']}`",
+            *(_convergence_cell(f["levels"].get(str(n))) for n in levels),
+            _richardson_cell(f["richardson"]),
+        )
+        for f in study["flights"]
+    ]
+    names = {1: "1 level (41³)", 2: "2 levels", 3: "3 levels"}
+    header = ("seed", "masses", *(names.get(n, f"{n} levels") for n in levels), "converged")
+    return table(header, rows)
+
+
+def convergence_counts(study: dict[str, Any]) -> str:
+    """``docs/data/convergence/collect.py``'s JSON: per mass model and number of levels, how
+    many of the single wings flew the whole flight and how many of them autorotate."""
+    rows: list[tuple[object, ...]] = []
+    for model, by_level in study["counts"].items():
+        cells = [f"{c['autorotate']} of {c['flown']}" for _, c in sorted(by_level.items())]
+        rows.append((f"`{model}`", *cells))
+    levels = sorted({int(n) for by_level in study["counts"].values() for n in by_level})
+    header = ("mass model", *(f"{n} level{'s' if n > 1 else ''}" for n in levels))
+    return table(header, rows)

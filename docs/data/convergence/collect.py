@@ -1,0 +1,161 @@
+"""Collect the convergence study over nested levels: the folders `samara study fidelity
+--levels L --level-cells fit --mass-model M --out DIR_L/M ...` wrote, into one JSON on stdout.
+
+    .venv/bin/python docs/data/convergence/collect.py 1=DIR_1 2=DIR_2 3=DIR_3 \\
+        > docs/data/convergence/convergence.json
+
+(``run.sh`` beside this script flies the folders.) For each seed and mass model, a row per
+level flown: the outcome, the tail's descent (m/s), mean |ω_z| (rad/s), the sign of ω_z
+where it held over the tail, the mean coning angle (°, the axis from the nut to the farthest
+tip above the horizontal), the motion pattern and whether it autorotates
+(``shared.sim.motion``), the blocks flown, the highest lattice Mach number and the flight's
+wall seconds; where all three levels flew, the Richardson estimate of the converged descent
+and spin (``shared.sim.convergence``, spacing ratio 2). Per mass model and level, how many of
+the single wings autorotate. The seeds' shapes come from the library the folders name, found
+as the tests find it (``../shared/seeds``).
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+import math
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+SEEDS = ("seed30", "seed70", "seed80", "seed90", "seed100", "seed110", "seed120", "seed130")
+"""The samara and the seven single-winged species' first specimens."""
+SINGLE_WINGS = SEEDS[1:]
+MODELS = ("paper", "natural")
+LIBRARY_ROOT = Path(__file__).resolve().parents[3] / ".." / "shared" / "seeds"
+
+
+def _finite(x: Any) -> float | None:
+    return None if x is None or not math.isfinite(float(x)) else float(x)
+
+
+@functools.cache
+def _library(name: str) -> Any:
+    from shared.config import Settings
+    from shared.shapes.library import load_library
+
+    return load_library(str(LIBRARY_ROOT / name), Settings().library_dirs)
+
+
+def _shape(library: str, key: str) -> tuple[np.ndarray, np.ndarray]:
+    """A natural seed's vertices and nut as released (template units)."""
+    from shared.schemas import WeightMode
+    from shared.shapes.seed import shoot_seed
+    from shared.shapes.weights import parse_weights
+
+    seed = shoot_seed(_library(library), parse_weights(f"{key}=1", WeightMode.arbitrary))
+    return np.asarray(seed.mesh.vertices), np.asarray(seed.nut)
+
+
+def _flight(folder: Path, row: dict[str, Any], library: str) -> dict[str, Any]:
+    from services.peer import coning_angles
+    from shared.sim.trajectory import Trajectory
+
+    npz = folder / f"{row['key']}.npz"
+    if row["diverged"] is not None or not npz.exists():
+        return {"outcome": row["pattern"], "message": row["diverged"]}
+    traj = Trajectory.load_npz(npz)
+    t = np.asarray(traj.t)
+    tail = t >= 0.7 * t[-1] - 1e-9
+    vertices, nut = _shape(library, row["key"])
+    coning = coning_angles(np.asarray(traj.rotation), vertices, nut)[tail]
+    diag = traj.diagnostics
+    return {
+        "outcome": "flew",
+        "descent": _finite(row["descent_speed"]),
+        "spin": _finite(row["spin_rate"]),
+        "spin_sign": int(np.sign(np.mean(np.asarray(traj.angular_velocity)[tail, 2])))
+        if row["spin_sign_held"]
+        else 0,
+        "coning_deg": float(np.mean(coning)),
+        "pattern": row["pattern"],
+        "autorotates": bool(row["autorotates"]),
+        "level_cells": row.get("level_cells"),
+        "steps": int(diag["steps"]),
+        "max_mach": float(diag["max_mach"]),
+        "wall_s": float(diag["wall_seconds"]),
+    }
+
+
+def _extrapolated(levels: dict[str, dict[str, Any]], name: str) -> dict[str, Any] | None:
+    from shared.sim.convergence import richardson
+
+    rows = [levels.get(str(n)) for n in (1, 2, 3)]
+    if any(r is None or r["outcome"] != "flew" or r[name] is None for r in rows):
+        return None
+    got = richardson(*(float(r[name]) for r in rows if r is not None))
+    return {"verdict": got.verdict, "order": got.order, "limit": got.limit}
+
+
+def main(args: list[str]) -> None:
+    folders = {int(a.split("=", 1)[0]): Path(a.split("=", 1)[1]) for a in args}
+    specs: dict[str, Any] = {}
+    flights: dict[tuple[str, str], dict[str, dict[str, Any]]] = {}
+    for level, root in sorted(folders.items()):
+        for model in MODELS:
+            summary = root / model / "summary.json"
+            if not summary.exists():
+                continue
+            data = json.loads(summary.read_text())
+            spec = data["spec"]
+            keys = ("grid", "levels", "level_cells", "dx", "dt", "steps", "wall", "positivity")
+            specs[f"{level}/{model}"] = {k: spec.get(k) for k in keys}
+            library = data.get("library", "natural5000")
+            for row in data["seeds"]:
+                if row["key"] in SEEDS:
+                    got = _flight(root / model, row, library)
+                    flights.setdefault((row["key"], model), {})[str(level)] = got
+    rows: list[dict[str, Any]] = []
+    for key in SEEDS:
+        for model in MODELS:
+            levels = flights.get((key, model))
+            if levels is None:
+                continue
+            rows.append(
+                {
+                    "seed": key,
+                    "mass_model": model,
+                    "levels": levels,
+                    "richardson": {
+                        name: _extrapolated(levels, name) for name in ("descent", "spin")
+                    },
+                }
+            )
+    counts = {
+        model: {
+            str(level): {
+                "flown": sum(
+                    r["mass_model"] == model
+                    and r["seed"] in SINGLE_WINGS
+                    and r["levels"].get(str(level), {}).get("outcome") == "flew"
+                    for r in rows
+                ),
+                "autorotate": sum(
+                    r["mass_model"] == model
+                    and r["seed"] in SINGLE_WINGS
+                    and bool(r["levels"].get(str(level), {}).get("autorotates"))
+                    for r in rows
+                ),
+            }
+            for level in sorted(folders)
+        }
+        for model in MODELS
+    }
+    json.dump(
+        {"specs": specs, "single_wings": list(SINGLE_WINGS), "flights": rows, "counts": counts},
+        sys.stdout,
+        indent=2,
+    )
+    print()
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
