@@ -344,12 +344,22 @@ def bench_lbm_command(
     mesh: Path | None = typer.Option(None, "--mesh", help="fly this mesh instead"),
     kernels: str | None = typer.Option(None, "--kernels", help=KERNELS_HELP),
     levels: int = typer.Option(1, "--levels", help=LEVELS_HELP),
+    level_cells: str | None = typer.Option(
+        None,
+        "--level-cells",
+        help="with --levels: nodes of its parent each finer level covers an edge, even (one "
+        "number, or one a finer level joined by commas); default: half the grid",
+    ),
     as_json: bool = typer.Option(False, "--json", help="print one JSON object"),
 ) -> None:
     """The full coupled step (lattice + cut cells + rigid body): MLUPS and ms per step."""
     with command_errors():
         from services.bench.lbm import bench_lbm
 
+        parsed = parse_level_cells(level_cells)
+        if isinstance(parsed, str):
+            raise InvalidInput("--level-cells fit needs a seed; bench lbm --levels times the air")
+        cells = parsed
         if levels != 1:
             from services.bench.levels import bench_levels
 
@@ -357,7 +367,7 @@ def bench_lbm_command(
                 bench_levels(
                     grid,
                     levels,
-                    None,
+                    cells,
                     steps,
                     repeats,
                     settings().cpu_threads,
@@ -367,6 +377,8 @@ def bench_lbm_command(
             )
             return
 
+        if cells is not None:
+            raise InvalidInput("--level-cells needs --levels 2 or more")
         for name, value, low in (
             ("--grid", grid, 8),
             ("--steps", steps, 1),

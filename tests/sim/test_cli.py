@@ -230,6 +230,16 @@ def test_bench_lbm_times_nested_levels_against_the_uniform_finest_lattice() -> N
     assert payload["uniform_finest_cell_updates_per_step"] == 2 * 32**3
     for key in ("mlups", "uniform_finest_mlups", "time_ratio"):
         assert np.isfinite(payload[key]) and payload[key] > 0
+    smaller = cli_json("bench lbm --grid 16 --steps 2 --repeats 1 --levels 2 --level-cells 6")
+    assert smaller["edges"] == [16, 14] and smaller["cell_updates_per_step"] == 16**3 + 2 * 12**3
+    runner = CliRunner()
+    for extra, message in (
+        ("--levels 2 --level-cells fit", "--level-cells fit needs a seed"),
+        ("--level-cells 6", "--level-cells needs --levels 2 or more"),
+        ("--levels 2 --level-cells 7", "level_cells must be even"),
+    ):
+        bad = runner.invoke(app, ["bench", "lbm", "--grid", "16", *extra.split()])
+        assert bad.exit_code == 2 and message in bad.output, (extra, bad.output)
 
 
 def test_bench_lbm_counts_the_steps_a_diverged_flight_really_ran(

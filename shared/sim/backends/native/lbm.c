@@ -88,11 +88,12 @@ static inline void limit_positive(float *o) {
     for (int k = 4; k < 10; k++) o[k] *= keep;
 }
 
-/* The same over a row of results stored component-major with stride npad (orow), a vector
- * pass at a time: the shares first, then the six stress rows scaled by them, two loops gcc
- * vectorises (one loop over z touching all ten rows it does not). */
-static inline void limit_positive_row(float *orow, int npad) {
-    for (int z0 = 0; z0 < npad; z0 += LANES) {
+/* The same over len cells (whole vectors) of a row of results stored component-major with
+ * stride npad (orow: its first cell), a vector pass at a time: the shares first, then the six
+ * stress rows scaled by them, two loops gcc vectorises (one loop over z touching all ten rows
+ * it does not). */
+static inline void limit_positive_row(float *orow, int npad, int len) {
+    for (int z0 = 0; z0 < len; z0 += LANES) {
         float keep[LANES];
         const float *o = orow + z0;
         for (int l = 0; l < LANES; l++)

@@ -64,19 +64,23 @@ static inline void NAME(store_row)(PTYPE *d16, size_t total, size_t base, const 
 }
 
 /* Every cell of every simulation as if no wall were anywhere (walls: samara_lbm_walls).
- * border > 0 (a finer level of nested lattices, shared/nesting.py): the rows of x and y
- * within border of the edge are left as they are in dst, for the coupling fills them; along
- * z the vector passes compute those cells anyway, on far-field pulls, and the same fill
- * overwrites them. */
+ * border > 0 (a finer level of nested lattices, shared/nesting.py): the cells within border
+ * of any face are left as they are in dst, for the coupling fills them. */
 int NAME(samara_lbm_stream)(int nb, int n, const float *src32, const PTYPE *src16, float *dst32,
                             PTYPE *dst16, const float *params, float tau, float smag,
                             int positivity, float p_scale, int periodic, int border,
                             int threads) {
     const size_t total = (size_t)nb * n * n * n;
-    /* The z loop runs over whole vectors: npad lanes, the ones past n computed on far-field
-     * padding and dropped; a scalar remainder loop would cost as much as a vector pass. */
-    const int inner = n - 2 * border;
-    const int npad = (n + LANES - 1) / LANES * LANES, w = npad + 2, units = nb * inner;
+    /* The z loop runs over whole vectors, zlen lanes from z = zlo, the ones outside the
+     * stored cells computed on far-field padding and dropped; a scalar remainder loop would
+     * cost as much as a vector pass. It starts at the first stored cell, border, where that
+     * saves a pass (a finer level of 2K + 2 cells, K a multiple of 8 on 16 lanes: a quarter
+     * of the passes at K = 24), else at 0, where the vectors are aligned. The row buffers
+     * hold padded cells 0 … npad + 1. */
+    const int inner = n - 2 * border, passes = (inner + LANES - 1) / LANES;
+    const int zlo = passes < (n + LANES - 1) / LANES ? border : 0, zlen = passes * LANES;
+    const int npad = (zlo + zlen + LANES - 1) / LANES * LANES, w = npad + 2;
+    const int units = nb * inner;
     const size_t row_floats = (size_t)NC * w;
     const float p_inv = 1.0f / p_scale;
     int status = 0;
@@ -110,7 +114,7 @@ int NAME(samara_lbm_stream)(int nb, int n, const float *src32, const PTYPE *src1
                         rows[a][c] = buf + (a * 3 + (y - 1 + c + 3) % 3) * row_floats;
                 const size_t base = (((size_t)b * n + x) * n + y) * n;
                 float *orow = buf + 9 * row_floats; /* this row's results: 10 × npad */
-                for (int z0 = 0; z0 < npad; z0 += LANES) {
+                for (int z0 = zlo; z0 < zlo + zlen; z0 += LANES) {
                     /* a fixed trip count of one vector: one copy of the body, no epilogue
                      * (the body is thousands of instructions; copies of it would not fit
                      * the instruction cache) */
@@ -153,10 +157,12 @@ int NAME(samara_lbm_stream)(int nb, int n, const float *src32, const PTYPE *src1
                         for (int k = 0; k < 10; k++) orow[k * npad + z] = o[k];
                     }
                 }
-                if (positivity) limit_positive_row(orow, npad);
+                if (positivity) limit_positive_row(orow + zlo, npad, zlen);
                 for (int k = 0; k < 4; k++)
-                    memcpy(dst32 + k * total + base, orow + k * npad, n * sizeof(float));
-                NAME(store_row)(dst16, total, base, orow + 4 * npad, n, npad, p_scale);
+                    memcpy(dst32 + k * total + base + border, orow + k * npad + border,
+                           inner * sizeof(float));
+                NAME(store_row)(dst16, total, base + border, orow + 4 * npad + border, inner,
+                                npad, p_scale);
             }
         }
         free(buf);
