@@ -13,6 +13,7 @@ import logging
 from abc import ABC, abstractmethod
 from collections import deque
 from concurrent.futures import Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from typing import Any
 
@@ -115,28 +116,44 @@ class InlineExecutor(Executor):
         # Taichi starts on the first simulation here, not before: an embedded run of no-op
         # jobs (tests, benchmarks) never needs it.
         self._context.warm_up(taichi=False)
+        self._store_url = store.url
         self._pool: ProcessPoolExecutor | None = None
         if processes > 0:
             if store.engine.url.database in (None, "", ":memory:"):
                 raise ConfigurationError("a process pool needs a database file or server")
-            from worker.pool import init_pool_process
+            self._pool = self._new_pool()
 
-            self._pool = ProcessPoolExecutor(
-                max_workers=processes,
-                initializer=init_pool_process,
-                initargs=(settings.model_dump_json(), store.url),
-            )
+    def _new_pool(self) -> ProcessPoolExecutor:
+        from worker.pool import init_pool_process
+
+        return ProcessPoolExecutor(
+            max_workers=self.processes,
+            initializer=init_pool_process,
+            initargs=(self.settings.model_dump_json(), self._store_url),
+        )
+
+    def _pool_submit(self, job: Job) -> Future[Any]:
+        """The job on the pool. A pool one of whose processes died (killed, out of memory)
+        takes no job again: a new pool takes it, and the jobs the old one held come back as
+        lost (:meth:`pump` drops them once they fail), so the coordinator enqueues them
+        again once their leases lapse."""
+        from worker.pool import run_in_pool
+
+        assert self._pool is not None
+        try:
+            return self._pool.submit(run_in_pool, job.function, job.spec.sample_id)
+        except BrokenProcessPool:
+            log.warning("a process of the local pool died: a new pool of %d", self.processes)
+            self._pool.shutdown(wait=False, cancel_futures=True)
+            self._pool = self._new_pool()
+            return self._pool.submit(run_in_pool, job.function, job.spec.sample_id)
 
     def submit(self, jobs: list[Job]) -> list[Submission]:
         out = []
         for job in jobs:
             job_id = job_id_for(job.spec.sample_id, job.enqueue)
             if self._pool is not None:
-                from worker.pool import run_in_pool
-
-                self._futures[job_id] = self._pool.submit(
-                    run_in_pool, job.function, job.spec.sample_id
-                )
+                self._futures[job_id] = self._pool_submit(job)
             else:
                 self._pending.append(job)
             out.append(Submission(job.spec.sample_id, job_id, self.name))

@@ -10,6 +10,7 @@ of them is the FFD cage's base (the paper deforms "the best sample in the datase
 
 from __future__ import annotations
 
+import logging
 import tempfile
 import time
 from collections.abc import Callable
@@ -21,7 +22,9 @@ import numpy as np
 
 from shared.config import Settings
 from shared.errors import InvalidInput
-from shared.schemas import SampleSpec, SimulationSpec
+from shared.schemas import FINAL_SAMPLE_STATUSES, SampleSpec, SimulationSpec
+
+log = logging.getLogger(__name__)
 
 STUDY_SEED = 0
 """Default seed of the samplers and of α."""
@@ -59,6 +62,7 @@ class JobRunner:
             self._folder = tempfile.TemporaryDirectory(prefix="samara-study-")
             store = Store(f"sqlite:///{Path(self._folder.name) / 'study.db'}")
             store.migrate()
+        self.config = config
         self.store = store
         self.executor = InlineExecutor(config, self.store, processes=processes)
 
@@ -88,6 +92,30 @@ class JobRunner:
             enqueue={k: n + 1 for k, n in stranded.items()},
         )
         self.executor.drain()
+        # A job lost with its process (a pool's process that died) leaves its row unfinished
+        # under a lease nobody renews. Once drain returns no job of this runner runs, so
+        # each such row goes back to the queue with a new job; every claim counts an
+        # attempt, so a sample that keeps losing its process fails after its retries.
+        for _ in range(self.config.job_retries + 2):
+            with self.store.session() as s:
+                orphans = {
+                    r.id: r.enqueues
+                    for r in (s.get(SampleRow, x.sample_id) for x in specs)
+                    if r is not None and r.status not in FINAL_SAMPLE_STATUSES
+                }
+                for sample_id in orphans:
+                    samples.requeue(s, sample_id)
+            if not orphans:
+                break
+            log.warning("study: %d flights lost with their process, run again", len(orphans))
+            enqueue_specs(
+                self.store,
+                self.executor,
+                SAMPLE_JOB,
+                [x for x in specs if x.sample_id in orphans],
+                enqueue={k: n + 1 for k, n in orphans.items()},
+            )
+            self.executor.drain()
         with self.store.reader() as s:
             rows = {x.sample_id: samples.get_sample(s, x.sample_id) for x in specs}
         return {k: {"status": r.status, "loss": r.loss, "error": r.error} for k, r in rows.items()}

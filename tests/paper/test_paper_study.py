@@ -510,3 +510,55 @@ def test_a_reflight_cut_off_by_a_kill_is_flown_when_the_study_starts_again(
     report = json.loads((out / "study.json").read_text())
     designs = report["evaluation"]["designs"]
     assert all(d["done"] == d["flights"] == 2 for d in designs.values())
+
+
+@needs_builtin
+def test_a_reflight_whose_job_was_lost_with_its_process_is_flown_again(tmp_path: Path) -> None:
+    from services.executors import Job, Submission, job_id_for
+    from services.study import JobRunner
+    from shared.config import Settings
+    from shared.schemas import InitialCondition, LossSpec, SampleSpec, SimulationSpec
+    from shared.store import Store
+    from shared.store.models import SampleRow
+
+    store = Store(f"sqlite:///{tmp_path / 'study.db'}")
+    store.migrate()
+    runner = JobRunner(Settings(data_dir=tmp_path), store=store)
+    flight = {"grid": 12, "dx": 0.02, "cells_per_unit": 1.0, "steps": 4, "record_every": 2}
+    specs = [
+        SampleSpec(
+            sample_id=f"reflight-lost-{i}",
+            role="study",
+            weights=ShapeWeights(weights={"single_wing": 1.0}),
+            alpha=InitialCondition(),
+            simulation=SimulationSpec(**flight),
+            loss=LossSpec(kind="descent"),
+        )
+        for i in range(2)
+    ]
+    submit = runner.executor.submit
+    lost: list[str] = []
+
+    def losing_one(jobs: list[Job]) -> list[Submission]:
+        # the first job dies with its process: its row stays claimed under a live lease
+        if not lost:
+            first = jobs[0]
+            lost.append(first.spec.sample_id)
+            with store.session() as s:
+                row = s.get(SampleRow, lost[0])
+                assert row is not None
+                row.status, row.worker, row.attempts = "running", "host.1.dead", 1
+                row.lease_expires_at = time.time() + 3600
+            gone = Submission(lost[0], job_id_for(lost[0], first.enqueue), "inline")
+            return [gone, *submit(jobs[1:])]
+        return submit(jobs)
+
+    runner.executor.submit = losing_one  # type: ignore[method-assign]
+    try:
+        rows = runner.run(specs)
+    finally:
+        runner.close()
+    assert lost and {r["status"] for r in rows.values()} == {"done"}, rows
+    with store.reader() as s:
+        again = s.get(SampleRow, lost[0])
+        assert again is not None and again.attempts == 2 and again.enqueues == 2

@@ -181,3 +181,42 @@ def test_a_local_process_pool_runs_the_jobs(store: Store, settings: Settings) ->
         rows = samples.task_samples(s, task_id)
     assert len(rows) == 9 and {r.status for r in rows} == {"done"}
     assert all(r.worker and r.worker != executor._context.name for r in rows)  # other processes
+
+
+def test_a_pool_process_killed_mid_job_is_replaced_and_its_sample_flown_again(
+    store: Store, settings: Settings
+) -> None:
+    import multiprocessing
+    import os
+    import signal
+    import threading
+
+    task_id = _new_task(store)
+    slow = settings.model_copy(update={"noop_seconds": 1.0, "lease_s": 3.0})
+    executor = InlineExecutor(slow, store, processes=2)
+    coordinator = Coordinator(
+        store, executor, slow, optimizers=StubOptimizers(), job_function=NOOP_JOB
+    )
+    out: dict[str, object] = {}
+    runner = threading.Thread(
+        target=lambda: out.update(row=coordinator.run_task(task_id, timeout_s=90))
+    )
+    try:
+        runner.start()
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline:
+            with store.reader() as s:
+                running = [r for r in samples.task_samples(s, task_id) if r.status == "running"]
+            if running and multiprocessing.active_children():
+                break
+            time.sleep(0.05)
+        assert running, "no job started"
+        os.kill(multiprocessing.active_children()[0].pid, signal.SIGKILL)
+        runner.join(120)
+    finally:
+        executor.close()
+    row = out["row"]
+    assert row.status == "done", row  # type: ignore[attr-defined]
+    with store.reader() as s:
+        rows = samples.task_samples(s, task_id)
+    assert len(rows) == 9 and {r.status for r in rows} == {"done"}
