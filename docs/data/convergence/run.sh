@@ -3,13 +3,14 @@
 # Flies the convergence study's seeds 1 s from rest under the `paper` and `natural` masses on
 # the task's 41³ box at each of LEVELS (default 1 2 3; finer levels fitted to each seed), one
 # thread, into ROOT/L<levels>/<mass model>. Resumable: a folder keeps the seeds it has flown
-# at the same lattice. Then: collect.py 1=ROOT/L1 2=ROOT/L2 3=ROOT/L3 > convergence.json
+# at the same lattice. MODELS="paper" (or "natural") flies one mass model, so that two runs
+# share two cores. Then: collect.py 1=ROOT/L1 2=ROOT/L2 3=ROOT/L3 > convergence.json
 set -eu
 root=$1; shift
 levels=("$@"); [ ${#levels[@]} -gt 0 ] || levels=(1 2 3)
 seeds=seed30,seed70,seed80,seed90,seed100,seed110,seed120,seed130
 for level in "${levels[@]}"; do
-  for model in paper natural; do
+  for model in ${MODELS:-paper natural}; do
     out=$root/L$level/$model
     mkdir -p "$out"
     cells=(); [ "$level" -gt 1 ] && cells=(--level-cells fit)
