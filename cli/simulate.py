@@ -183,7 +183,11 @@ def simulate_command(
         None, "--angular-momentum", help="angular momentum x,y,z (kg·m²/s)"
     ),
     png: Path | None = typer.Option(None, "--png", help="also plot the trajectory here"),
-    vtk: Path | None = typer.Option(None, "--vtk", help="write flow frames (.vti + .png) here"),
+    vtk: Path | None = typer.Option(
+        None,
+        "--vtk",
+        help="write flow frames (.vti + .png) here; on nested levels one more of each finer level",
+    ),
     every: int = typer.Option(500, "--every", help="steps between flow frames"),
     arch: str = typer.Option("cpu", "--arch", help="cpu, cuda or auto"),
     kernels: str | None = typer.Option(None, "--kernels", help=KERNELS_HELP),
@@ -238,6 +242,7 @@ def simulate_command(
                 kernels=chosen,
                 flow_every=round(every * factor),
                 on_flow=writer,
+                on_level_flow=writer.finer,
             )
         with progress("simulate") as report:
             traj = simulate(

@@ -100,8 +100,15 @@ class Nesting:
     def to_grid(self, level: int, index: np.ndarray) -> np.ndarray:
         """The level-0 node whose cell holds each node ``index`` (any shape, int) of a level
         along an axis; a ghost maps to the parent node beyond the block's face."""
+        return self.to_level(level, index, 0)
+
+    def to_level(self, level: int, index: np.ndarray, target: int) -> np.ndarray:
+        """The node of the coarser level ``target`` whose cell holds each node ``index``
+        (any shape, int) of ``level`` along an axis, as :meth:`to_grid` for level 0."""
+        if not 0 <= target <= level < self.levels:
+            raise ValueError(f"no map from level {level} to level {target} of {self.levels}")
         out = np.asarray(index, np.int64)
-        for parent in range(level - 1, -1, -1):
+        for parent in range(level - 1, target - 1, -1):
             out = self.offsets[parent] + np.floor_divide(out - 1, 2)
         return out
 

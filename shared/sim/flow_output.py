@@ -1,10 +1,33 @@
-"""Flow output: VTK image data (``.vti``, for ParaView) and PNG slices of the air."""
+"""Flow output: VTK image data (``.vti``, for ParaView) and PNG slices of the air; on nested
+levels a frame of each finer level beside level 0's, placed and scaled where it sits."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+
+
+@dataclass(frozen=True)
+class FlowFrame:
+    """One finer level of a nested lattice at one step, as :func:`write_vti` takes it: arrays
+    of its m³ stored nodes, indexed [x, y, z]."""
+
+    level: int
+    density: np.ndarray
+    """(m, m, m) ρ in lattice units."""
+    velocity: np.ndarray
+    """(m, m, m, 3) m/s, world frame."""
+    blocked: np.ndarray
+    """(m, m, m) bool: nodes holding a cut cell of the finest level."""
+    holds: np.ndarray
+    """(m, m, m) bool: nodes that hold the flow (not the ghost layer, not under a finer
+    level's block, whose nodes only mirror it)."""
+    origin: np.ndarray
+    """(3,) m: where node 0 sits, in the coordinates of level 0's frame."""
+    spacing: float
+    """m between nodes."""
 
 
 def write_vti(
@@ -14,11 +37,13 @@ def write_vti(
     blocked: np.ndarray,
     spacing: float,
     origin: np.ndarray | None = None,
+    holds: np.ndarray | None = None,
 ) -> Path:
     """Write one frame as VTK XML image data with raw appended arrays.
 
     ``density`` (n, n, n) float32, ``velocity`` (n, n, n, 3) m/s, ``blocked`` (n, n, n) bool
-    (cells with a cut link), indexed [x, y, z]; ``spacing`` in m.
+    (cells with a cut link), indexed [x, y, z]; ``spacing`` and ``origin`` (3,) in m;
+    ``holds`` (n, n, n) bool, a finer level's nodes that hold the flow (array ``flow``).
     """
     path = Path(path)
     n = density.shape
@@ -29,6 +54,8 @@ def write_vti(
         ("velocity", 3, np.ascontiguousarray(velocity.transpose(2, 1, 0, 3), "<f4")),
         ("cut", 1, np.ascontiguousarray(blocked.transpose(2, 1, 0), "<u1")),
     ]
+    if holds is not None:
+        arrays.append(("flow", 1, np.ascontiguousarray(holds.transpose(2, 1, 0), "<u1")))
     types = {"<f4": "Float32", "|u1": "UInt8"}
     header, offset = [], 0
     for name, comps, data in arrays:
@@ -84,7 +111,9 @@ def write_slice_png(
 
 class FlowWriter:
     """An ``on_flow`` callback for :class:`shared.sim.simulator.RunOptions` writing frames
-    ``flow_<step>.vti`` (and ``flow_<step>.png`` when ``png``) into ``folder``."""
+    ``flow_<step>.vti`` (and ``flow_<step>.png`` when ``png``) into ``folder``; its
+    :meth:`finer` the ``on_level_flow`` one, writing ``flow_<step>_L<level>.vti`` for each
+    finer level (and the finest level's slice, ``flow_<step>_L<level>.png``)."""
 
     def __init__(self, folder: str | Path, spacing: float, png: bool = True) -> None:
         self.folder = Path(folder)
@@ -103,3 +132,23 @@ class FlowWriter:
             self.written.append(
                 write_slice_png(stem.with_suffix(".png"), velocity, blocked, f"step {step}")
             )
+
+    def finer(self, step: int, frames: list[FlowFrame]) -> None:
+        for frame in frames:
+            stem = self.folder / f"flow_{step:07d}_L{frame.level}"
+            self.written.append(
+                write_vti(
+                    stem.with_suffix(".vti"),
+                    frame.density,
+                    frame.velocity,
+                    frame.blocked,
+                    frame.spacing,
+                    frame.origin,
+                    frame.holds,
+                )
+            )
+        if self.png and frames:
+            last = frames[-1]
+            title = f"step {step}, level {last.level}"
+            path = self.folder / f"flow_{step:07d}_L{last.level}.png"
+            self.written.append(write_slice_png(path, last.velocity, last.blocked, title))

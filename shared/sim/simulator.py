@@ -13,7 +13,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
@@ -36,6 +36,9 @@ from shared.sim.masses import mass_model
 from shared.sim.rigid import Bodies, BodyState, MassModel, advance, euler_matrix
 from shared.sim.trajectory import Trajectory
 from shared.sim.units import LatticeUnits
+
+if TYPE_CHECKING:
+    from shared.sim.flow_output import FlowFrame
 
 Progress = Callable[[int, int], None]
 """Called as progress(steps_done, steps_total) every ``record_every`` steps."""
@@ -71,6 +74,10 @@ class RunOptions:
     on_flow: Callable[[int, np.ndarray, np.ndarray, np.ndarray], None] | None = None
     """on_flow(step, density (n,n,n), velocity (n,n,n,3) m/s world frame, blocked (n,n,n)
     bool) of the first simulation of the batch."""
+    on_level_flow: Callable[[int, list[FlowFrame]], None] | None = None
+    """on_level_flow(step, frames): on nested levels, at the steps of ``on_flow``, a frame
+    of each finer level of the first simulation (:class:`shared.sim.flow_output.FlowFrame`,
+    coarsest first)."""
 
 
 def grid_center(n: int) -> np.ndarray:
@@ -345,6 +352,39 @@ class _BatchRun:
             + self.bodies.velocity[0][None, None, None, :]
         )
         self.opts.on_flow(step, rho[0], world, self._blocked())
+        if self.opts.on_level_flow is not None and self.fluid.nesting.levels > 1:
+            self.opts.on_level_flow(step, self._finer_frames())
+
+    def _finer_frames(self) -> list[FlowFrame]:
+        """Each finer level of the first simulation as a frame: its v* brought back to level
+        0's (less the shifts of the couplings above it), then as ``on_flow``'s velocity."""
+        from shared.sim.flow_output import FlowFrame
+        from shared.sim.levels import NestedFluid
+
+        fluid, nesting = self.fluid, self.fluid.nesting
+        assert isinstance(fluid, NestedFluid)
+        finest = nesting.levels - 1
+        cut = np.nonzero(self.cuts.blocked_mask()[0] != 0)
+        shift = np.zeros(3)
+        frames = []
+        for level in range(1, nesting.levels):
+            shift += fluid.shifts[level - 1][0]
+            rho, v, _ = fluid.level_state(level)
+            world = (v[0] - shift) * self.units.velocity + self.bodies.velocity[0]
+            blocked = np.zeros(rho.shape[1:], bool)
+            blocked[tuple(nesting.to_level(finest, i, level) for i in cut)] = True
+            frames.append(
+                FlowFrame(
+                    level=level,
+                    density=rho[0],
+                    velocity=world,
+                    blocked=blocked,
+                    holds=fluid.plan.weights(level) > 0,
+                    origin=np.full(3, nesting.origin(level) * self.spec.dx),
+                    spacing=self.spec.dx * 0.5**level,
+                )
+            )
+        return frames
 
     def _blocked(self) -> np.ndarray:
         """(n, n, n) bool of the first simulation: the grid's cells holding a cut cell of

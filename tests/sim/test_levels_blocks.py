@@ -52,6 +52,15 @@ def test_each_finer_level_takes_its_own_block_centred_between_nodes() -> None:
     assert nesting.finest_half_width() == 10.5  # 42 cells of level 1, half a level-0 cell each
     assert nesting.updates_per_step == 41**3 + 2 * 48**3 + 4 * 84**3
     assert nest(41, 3, 20) == nest(41, 3, (20, 20)) == nest(41, 3, [20, 20])
+    # a node of level 2 maps into the level-1 node (and the level-0 node) whose cell holds it
+    fine = np.arange(86)
+    coarse = nesting.to_level(2, fine, 1)
+    coords1, coords2 = (np.asarray(nesting.coordinates(k)) for k in (1, 2))
+    assert np.all(np.abs(coords2 - coords1[coarse]) <= 0.25 + 1e-12)  # half a level-1 cell
+    assert np.array_equal(nesting.to_level(1, coarse, 0), nesting.to_grid(2, fine))
+    assert np.array_equal(nesting.to_level(2, fine, 2), fine)
+    with pytest.raises(ValueError, match="no map from level 1 to level 2"):
+        nesting.to_level(1, fine, 2)
 
 
 def test_bad_blocks_are_refused_with_the_numbers() -> None:

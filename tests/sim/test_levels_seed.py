@@ -322,6 +322,54 @@ def test_a_nested_flight_writes_level_0_flow_with_the_finest_cut_cells_on_the_gr
     assert set(map(tuple, one)) <= set(map(tuple, two))
 
 
+def test_a_nested_flight_writes_each_finer_level_where_it_sits(tmp_path: Path) -> None:
+    """``--vtk`` of a nested flight: beside level 0's frame one of each finer level, its
+    nodes placed and spaced as the nesting puts them, its cut cells those of the finest
+    level, the same air (at rest where the seed is released from rest, far from it) and the
+    nodes that hold the flow marked."""
+    from shared.sim.flow_output import FlowFrame, FlowWriter
+
+    frames: list[FlowFrame] = []
+    writer = FlowWriter(tmp_path, 0.005, png=True)
+
+    def keep(step: int, got: list[FlowFrame]) -> None:
+        frames[:] = got
+        writer.finer(step, got)
+
+    spec = SimulationSpec(grid=20, steps=4, record_every=2, levels=3, level_cells="fit")
+    options = RunOptions(kernels="native", flow_every=4, on_flow=writer, on_level_flow=keep)
+    traj = simulate(flat_disk(0.8), np.zeros(3), InitialCondition(), spec, options=options)
+    names = sorted(p.name for p in tmp_path.iterdir())
+    assert names == [
+        "flow_0000004.png",
+        "flow_0000004.vti",
+        "flow_0000004_L1.vti",
+        "flow_0000004_L2.png",
+        "flow_0000004_L2.vti",
+    ], names
+    from shared.nesting import flown_cells
+    from shared.nesting import nest as make_nesting
+
+    nesting = make_nesting(20, 3, flown_cells(traj.diagnostics))
+    assert [f.level for f in frames] == [1, 2]
+    for f in frames:
+        m = nesting.edges[f.level]
+        assert f.density.shape == f.blocked.shape == f.holds.shape == (m, m, m)
+        assert f.spacing == pytest.approx(0.005 * 0.5**f.level)
+        np.testing.assert_allclose(f.origin, nesting.origin(f.level) * 0.005)
+        assert not f.holds[0].any() and f.holds[1:-1, 1:-1, 1:-1].any()
+        np.testing.assert_allclose(f.density, 1.0, atol=0.05)
+        assert np.isfinite(f.velocity).all() and np.abs(f.velocity).max() < 0.1  # m/s
+    finest = frames[-1]
+    assert finest.blocked.any() and not frames[0].holds[finest.blocked.shape[0] // 2].all()
+    # the disk's cut cells on level 1 are where the finest level's fall, mapped a level up
+    cut = np.argwhere(finest.blocked)
+    mapped = {tuple(nesting.to_level(2, c, 1)) for c in cut}
+    assert mapped == set(map(tuple, np.argwhere(frames[0].blocked)))
+    text = (tmp_path / "flow_0000004_L2.vti").read_bytes()
+    assert b'Name="flow"' in text and f'Spacing="{0.005 * 0.25}'.encode() in text
+
+
 def test_calming_one_simulation_of_a_nested_batch_leaves_the_other() -> None:
     """A stopped simulation's air is calmed on every level; the others' levels stay as they
     were (starting them again from level 0 would lose what the finer levels resolve)."""
