@@ -255,8 +255,8 @@ def test_the_convergence_table_sets_the_levels_side_by_side_with_the_richardson_
                         "2": flew(2.1, 4.0, 0)},
              "richardson": {"descent": None, "spin": None}},
         ],
-        "counts": {"natural": {"1": {"flown": 7, "autorotate": 1},
-                               "2": {"flown": 7, "autorotate": 3}}},
+        "counts": {"natural": {"1": {"flown": 7, "autorotate": 1, "median_wall_s": 33.0},
+                               "2": {"flown": 7, "autorotate": 3, "median_wall_s": None}}},
     }  # fmt: skip
     (tmp_path / "c.json").write_text(json.dumps(study))
     rows = render("convergence", Path("c.json"), tmp_path).splitlines()
@@ -272,7 +272,7 @@ def test_the_convergence_table_sets_the_levels_side_by_side_with_the_richardson_
     )
     counts = render("convergence-counts", Path("c.json"), tmp_path).splitlines()
     assert counts[0] == "| mass model | 1 level | 2 levels |"
-    assert counts[2] == "| `natural` | 1 of 7 | 3 of 7 |"
+    assert counts[2] == "| `natural` | 1 of 7 (0.6 min a flight) | 3 of 7 |"
 
 
 def _anatomy_seed(key: str, found: bool, coms: tuple[float, float, float]) -> dict[str, object]:

@@ -357,10 +357,15 @@ def convergence_study(study: dict[str, Any]) -> str:
 
 def convergence_counts(study: dict[str, Any]) -> str:
     """``docs/data/convergence/collect.py``'s JSON: per mass model and number of levels, how
-    many of the single wings flew the whole flight and how many of them autorotate."""
+    many of the single wings flew the whole flight and how many of them autorotate, and the
+    median wall time of a flight."""
     rows: list[tuple[object, ...]] = []
     for model, by_level in study["counts"].items():
-        cells = [f"{c['autorotate']} of {c['flown']}" for _, c in sorted(by_level.items())]
+        cells = []
+        for _, c in sorted(by_level.items()):
+            wall = c.get("median_wall_s")
+            cost = "" if wall is None else f" ({number(wall / 60.0, 1)} min a flight)"
+            cells.append(f"{c['autorotate']} of {c['flown']}{cost}")
         rows.append((f"`{model}`", *cells))
     levels = sorted({int(n) for by_level in study["counts"].values() for n in by_level})
     header = ("mass model", *(f"{n} level{'s' if n > 1 else ''}" for n in levels))

@@ -11,7 +11,8 @@ tip above the horizontal), the motion pattern and whether it autorotates
 (``shared.sim.motion``), the blocks flown, the highest lattice Mach number and the flight's
 wall seconds; where all three levels flew, the Richardson estimate of the converged descent
 and spin (``shared.sim.convergence``, spacing ratio 2). Per mass model and level, how many of
-the single wings autorotate. The seeds' shapes come from the library the folders name, found
+the single wings flew the whole flight and how many of them autorotate, and the median wall
+seconds of a flight (one thread, at whatever load the machine had). The seeds' shapes come from the library the folders name, found
 as the tests find it (``../shared/seeds``).
 """
 
@@ -95,6 +96,17 @@ def _extrapolated(levels: dict[str, dict[str, Any]], name: str) -> dict[str, Any
     return {"verdict": got.verdict, "order": got.order, "limit": got.limit}
 
 
+def _median_wall(rows: list[dict[str, Any]], model: str, level: int) -> float | None:
+    """The median wall seconds of the model's flights that flew the whole flight at a
+    level (every seed of the study)."""
+    walls = [
+        r["levels"][str(level)]["wall_s"]
+        for r in rows
+        if r["mass_model"] == model and r["levels"].get(str(level), {}).get("outcome") == "flew"
+    ]
+    return float(np.median(walls)) if walls else None
+
+
 def main(args: list[str]) -> None:
     folders = {int(a.split("=", 1)[0]): Path(a.split("=", 1)[1]) for a in args}
     specs: dict[str, Any] = {}
@@ -144,6 +156,7 @@ def main(args: list[str]) -> None:
                     and bool(r["levels"].get(str(level), {}).get("autorotates"))
                     for r in rows
                 ),
+                "median_wall_s": _median_wall(rows, model, level),
             }
             for level in sorted(folders)
         }
