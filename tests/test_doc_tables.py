@@ -250,7 +250,7 @@ def test_the_convergence_table_sets_the_levels_side_by_side_with_the_richardson_
                         "3": flew(1.65, 25.0, 1, True)},
              "richardson": {"descent": {"verdict": "monotone", "order": 2.0, "limit": 1.633},
                             "spin": {"verdict": "monotone", "order": 1.58, "limit": 26.5}}},
-            {"seed": "seed100", "mass_model": "paper",
+            {"seed": "seed100", "mass_model": "paper", "grid": 53,
              "levels": {"1": {"outcome": "infeasible", "message": "it does not fit the box"},
                         "2": flew(2.1, 4.0, 0)},
              "richardson": {"descent": None, "spin": None}},
@@ -260,14 +260,16 @@ def test_the_convergence_table_sets_the_levels_side_by_side_with_the_richardson_
     }  # fmt: skip
     (tmp_path / "c.json").write_text(json.dumps(study))
     rows = render("convergence", Path("c.json"), tmp_path).splitlines()
-    assert rows[0] == "| seed | masses | 1 level (41³) | 2 levels | 3 levels | converged |"
+    assert rows[0] == (
+        "| seed (box, where not 41³) | masses | 1 level | 2 levels | 3 levels | converged |"
+    )
     assert rows[2] == (
         "| seed90 | `natural` | 1.90 m/s, 13.0 rad/s (+), 21° | **1.70 m/s, 22.0 rad/s (+), 21°** "
         "| **1.65 m/s, 25.0 rad/s (+), 21°** "
         "| descent 1.63 m/s (order 2.0); spin 26.5 rad/s (order 1.6) |"
     )
     assert rows[3] == (
-        "| seed100 | `paper` | does not fit the lattice "
+        "| seed100 (53³) | `paper` | does not fit the lattice "
         "| 2.10 m/s, 4.0 rad/s (sense not held), 21° | not flown | – |"
     )
     counts = render("convergence-counts", Path("c.json"), tmp_path).splitlines()

@@ -337,21 +337,27 @@ def _richardson_cell(estimates: dict[str, dict[str, Any] | None]) -> str:
 
 
 def convergence_study(study: dict[str, Any]) -> str:
-    """``docs/data/convergence/collect.py``'s JSON: a row per seed and mass model, a column
-    per number of levels (tail descent, mean |ω_z| and its sense, coning; bold where it
-    autorotates), and the Richardson estimates where all three levels flew."""
+    """``docs/data/convergence/collect.py``'s JSON: a row per seed and mass model (its box
+    where it is not 41³), a column per number of levels (tail descent, mean |ω_z| and its
+    sense, coning; bold where it autorotates), and the Richardson estimates where all three
+    levels flew."""
     levels = sorted({int(n) for f in study["flights"] for n in f["levels"]})
     rows: list[tuple[object, ...]] = [
         (
-            f["seed"],
+            f["seed"] if f.get("grid") in (None, 41) else f"{f['seed']} ({f['grid']}³)",
             f"`{f['mass_model']}`",
             *(_convergence_cell(f["levels"].get(str(n))) for n in levels),
             _richardson_cell(f["richardson"]),
         )
         for f in study["flights"]
     ]
-    names = {1: "1 level (41³)", 2: "2 levels", 3: "3 levels"}
-    header = ("seed", "masses", *(names.get(n, f"{n} levels") for n in levels), "converged")
+    names = {1: "1 level", 2: "2 levels", 3: "3 levels"}
+    header = (
+        "seed (box, where not 41³)",
+        "masses",
+        *(names.get(n, f"{n} levels") for n in levels),
+        "converged",
+    )
     return table(header, rows)
 
 

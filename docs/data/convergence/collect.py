@@ -1,19 +1,22 @@
-"""Collect the convergence study over nested levels: the folders `samara study fidelity
---levels L --level-cells fit --mass-model M --out DIR_L/M ...` wrote, into one JSON on stdout.
+"""Collect the convergence study over nested levels: the folders that ``run.sh`` beside this
+script flies (``ROOT/L<levels>/<mass model>``, each `samara study fidelity`'s), into one JSON
+on stdout:
 
-    .venv/bin/python docs/data/convergence/collect.py 1=DIR_1 2=DIR_2 3=DIR_3 \\
+    .venv/bin/python docs/data/convergence/collect.py ROOT [ROOT ...] \
         > docs/data/convergence/convergence.json
 
-(``run.sh`` beside this script flies the folders.) For each seed and mass model, a row per
-level flown: the outcome, the tail's descent (m/s), mean |ω_z| (rad/s), the sign of ω_z
-where it held over the tail, the mean coning angle (°, the axis from the nut to the farthest
-tip above the horizontal), the motion pattern and whether it autorotates
+Each ROOT is one box (41³, or a larger one for the seeds whose reach the finer levels'
+blocks on 41³ cannot hold); a seed and mass model take the ROOT where they flew at the most
+levels (the first given on a tie), so that their levels share one box. For each seed and
+mass model, a row per level: the outcome, the tail's descent (m/s), mean |ω_z| (rad/s), the
+sign of ω_z where it held over the tail, the mean coning angle (°, the axis from the nut to
+the farthest tip above the horizontal), the motion pattern and whether it autorotates
 (``shared.sim.motion``), the blocks flown, the highest lattice Mach number and the flight's
 wall seconds; where all three levels flew, the Richardson estimate of the converged descent
 and spin (``shared.sim.convergence``, spacing ratio 2). Per mass model and level, how many of
 the single wings flew the whole flight and how many of them autorotate, and the median wall
-seconds of a flight (one thread, at whatever load the machine had). The seeds' shapes come from the library the folders name, found
-as the tests find it (``../shared/seeds``).
+seconds of a flight (one thread, at whatever load the machine had). The seeds' shapes come
+from the library the folders name, found as the tests find it (``../shared/seeds``).
 """
 
 from __future__ import annotations
@@ -107,34 +110,51 @@ def _median_wall(rows: list[dict[str, Any]], model: str, level: int) -> float | 
     return float(np.median(walls)) if walls else None
 
 
-def main(args: list[str]) -> None:
-    folders = {int(a.split("=", 1)[0]): Path(a.split("=", 1)[1]) for a in args}
+def _root(root: Path) -> tuple[dict[str, Any], dict[tuple[str, str], dict[str, Any]]]:
+    """One box's specs (by ``<levels>/<model>``) and flights (by seed and model, then
+    levels)."""
     specs: dict[str, Any] = {}
-    flights: dict[tuple[str, str], dict[str, dict[str, Any]]] = {}
-    for level, root in sorted(folders.items()):
+    flights: dict[tuple[str, str], dict[str, Any]] = {}
+    for folder in sorted(root.glob("L*")):
+        level = int(folder.name[1:])
         for model in MODELS:
-            summary = root / model / "summary.json"
+            summary = folder / model / "summary.json"
             if not summary.exists():
                 continue
             data = json.loads(summary.read_text())
-            spec = data["spec"]
             keys = ("grid", "levels", "level_cells", "dx", "dt", "steps", "wall", "positivity")
-            specs[f"{level}/{model}"] = {k: spec.get(k) for k in keys}
+            specs[f"{level}/{model}"] = {k: data["spec"].get(k) for k in keys}
             library = data.get("library", "natural5000")
             for row in data["seeds"]:
                 if row["key"] in SEEDS:
-                    got = _flight(root / model, row, library)
+                    got = _flight(folder / model, row, library)
                     flights.setdefault((row["key"], model), {})[str(level)] = got
+    return specs, flights
+
+
+def main(args: list[str]) -> None:
+    boxes = [(Path(a), *_root(Path(a))) for a in args]
+    specs = {str(root): box_specs for root, box_specs, _ in boxes}
+    flights: dict[tuple[str, str], dict[str, Any]] = {}
+    grids: dict[tuple[str, str], int | None] = {}
+    for _, box_specs, box_flights in boxes:
+        grid = next(iter(box_specs.values()))["grid"] if box_specs else None
+        for pair, flown in box_flights.items():
+            flew = sum(f["outcome"] == "flew" for f in flown.values())
+            best = flights.get(pair)
+            if best is None or flew > sum(f["outcome"] == "flew" for f in best.values()):
+                flights[pair], grids[pair] = flown, grid
     rows: list[dict[str, Any]] = []
     for key in SEEDS:
         for model in MODELS:
-            levels = flights.get((key, model))
-            if levels is None:
+            levels = flights.get((key, model), {})
+            if not levels:
                 continue
             rows.append(
                 {
                     "seed": key,
                     "mass_model": model,
+                    "grid": grids[(key, model)],
                     "levels": levels,
                     "richardson": {
                         name: _extrapolated(levels, name) for name in ("descent", "spin")
@@ -158,7 +178,7 @@ def main(args: list[str]) -> None:
                 ),
                 "median_wall_s": _median_wall(rows, model, level),
             }
-            for level in sorted(folders)
+            for level in sorted({int(n) for r in rows for n in r["levels"]})
         }
         for model in MODELS
     }
