@@ -462,3 +462,69 @@ def study_paper(
         emit(report, as_json, _human_robustness(report) if robustness else _human(report))
         if report["status"] != "done":
             raise typer.Exit(1)
+
+
+@study_app.command("revalidate")
+def study_revalidate(
+    report_path: Path = typer.Argument(..., help="a finished study's study.json"),
+    at: str = typer.Option(
+        "nested2", "--at", help="the fidelity: validate, nested2 or nested3 (shared.sim.fidelities)"
+    ),
+    validate: int = typer.Option(
+        12, "--validate", help="how many of the study's fresh α, the first K", metavar="K"
+    ),
+    task_file: Path | None = typer.Option(
+        None, "--task", help="the task file the study ran [default: examples/paper/EXPERIMENT.yaml]"
+    ),
+    out: Path | None = typer.Option(
+        None, "--out", help="the folder: store, study.json, table [default: out/revalidate-TASK-F]"
+    ),
+    processes: int = typer.Option(1, "--processes", help="flights at once (as study paper's)"),
+    as_json: bool = typer.Option(False, "--json", help="print one JSON object"),
+) -> None:
+    """Fly a finished study's start, best base and optimised design again at another fidelity
+    under the first K of its own fresh α: --validate for a study whose store is gone."""
+    with command_errors():
+        from services.paper.experiments import get_column, get_experiment, study_task
+        from services.paper.report import evaluation_table
+        from services.paper.revalidation import check_report, revalidate
+        from services.paper.runner import study_lock
+        from shared.sim.fidelities import get_fidelity
+
+        try:
+            report = json.loads(report_path.read_text())
+        except (OSError, ValueError) as exc:
+            raise InvalidInput(f"{report_path}: not a study's JSON ({exc})") from None
+        if not isinstance(report, dict) or "experiment" not in report:
+            raise InvalidInput(f"{report_path}: not a study's JSON (no experiment)")
+        fidelity = get_fidelity(at).name
+        if processes < 1:
+            raise InvalidInput(f"--processes must be at least 1, not {processes}")
+        experiment = get_experiment(report["experiment"])
+        column = get_column(report.get("column") or "samara")
+        spec = study_task(experiment, task_file, mode=report.get("mode"), column=column)
+        check_report(report, spec, validate)  # refused before any folder exists
+        folder = out or Path("out") / f"revalidate-{report['task']}-{fidelity}"
+        config = _study_settings(processes)
+        workers = 0 if processes == 1 else processes
+        started = time.perf_counter()
+        with study_lock(folder):
+            from services.paper.runner import EmbeddedStudy
+
+            backend = EmbeddedStudy(config, folder, runner_for(config, workers), processes=workers)
+            try:
+                checked = revalidate(
+                    report,
+                    spec,
+                    backend,
+                    validation=validate,
+                    fidelity=fidelity,
+                    progress=lambda text: typer.echo(text, err=True),
+                )
+            finally:
+                backend.close()
+            checked["validation"]["wall_seconds"] = time.perf_counter() - started
+            checked["validation"]["from"] = str(report_path)
+            (folder / "study.json").write_text(json.dumps(checked, indent=2))
+            (folder / "reevaluation.txt").write_text(evaluation_table(checked) + "\n")
+        emit(checked["validation"], as_json, evaluation_table(checked))

@@ -74,6 +74,8 @@ def paper_validation(report: dict[str, Any]) -> str:
     label, digits = _loss_label(report)
     check = report["validation"]
     grid, flights = check["lattice"]["grid"], check["reflights"]
+    finer = int(check["lattice"].get("levels") or 1) - 1
+    lattice = f"{grid}³" + (f" with {finer} finer level{'s' if finer > 1 else ''}" if finer else "")
     rows: list[tuple[object, ...]] = []
     for key, stats in check["evaluation"]["designs"].items():
         name = key.removeprefix("base:")
@@ -89,7 +91,7 @@ def paper_validation(report: dict[str, Any]) -> str:
         )
     header = (
         "design",
-        f"mean loss at {grid}³ ({label}, {flights} flights)",
+        f"mean loss at {lattice} ({label}, {flights} flights)",
         "spread (std)",
         "flights done",
     )

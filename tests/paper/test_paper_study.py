@@ -11,6 +11,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -562,3 +563,66 @@ def test_a_reflight_whose_job_was_lost_with_its_process_is_flown_again(tmp_path:
     with store.reader() as s:
         again = s.get(SampleRow, lost[0])
         assert again is not None and again.attempts == 2 and again.enqueues == 2
+
+
+@needs_builtin
+@pytest.mark.slow
+def test_a_study_validated_again_from_its_report_flies_what_validate_flew(
+    tmp_path: Path,
+) -> None:
+    from cli import _assemble
+    from cli.apps import app
+
+    _assemble()
+    task, study = _tiny(tmp_path), tmp_path / "study"
+    args = ("--task", str(task), "--reflights", "2", "--out", str(study), "--json")
+    own = json.loads(_cli("spin", *args, "--validate", "1").stdout)  # type: ignore[attr-defined]
+
+    def revalidate(*extra: str) -> Any:
+        return CliRunner().invoke(
+            app, ["study", "revalidate", str(study / "study.json"), "--task", str(task), *extra]
+        )
+
+    # the store gone, the same designs under the same α at the same fidelity: the same losses
+    (study / "study.db").unlink()
+    again = revalidate(
+        "--at", "validate", "--validate", "1", "--out", str(tmp_path / "v"), "--json"
+    )
+    assert again.exit_code == 0, again.output
+    got = json.loads(again.stdout)
+    assert got["fidelity"] == "validate" and got["lattice"] == own["validation"]["lattice"]
+    mine = {k: v["losses"] for k, v in got["evaluation"]["designs"].items()}
+    theirs = {k: v["losses"] for k, v in own["validation"]["evaluation"]["designs"].items()}
+    assert mine == theirs
+    kept = json.loads((tmp_path / "v" / "study.json").read_text())
+    assert kept["evaluation"] == own["evaluation"] and kept["validation"]["from"].endswith(
+        "study.json"
+    )
+    nested = revalidate(
+        "--at", "nested2", "--validate", "2", "--out", str(tmp_path / "n"), "--json"
+    )
+    assert nested.exit_code == 0, nested.output
+    check = json.loads(nested.stdout)
+    assert check["lattice"]["levels"] == 2 and check["reflights"] == 2
+    assert (
+        "validation at the 'nested2' fidelity" in (tmp_path / "n" / "reevaluation.txt").read_text()
+    )
+    # bad input: a clear message and exit 2, no folder made
+    other = json.loads((study / "study.json").read_text()) | {"task": "another-task"}
+    (tmp_path / "other.json").write_text(json.dumps(other))
+    (tmp_path / "junk.json").write_text("not json")
+    for call, message in (
+        (revalidate("--validate", "3"), "--validate takes 1 to 2 of the study's α, not 3"),
+        (revalidate("--at", "fine"), "unknown fidelity 'fine'"),
+        (
+            CliRunner().invoke(app, ["study", "revalidate", str(tmp_path / "other.json"),
+                                     "--task", str(task)]),
+            "the study's task is 'another-task'",
+        ),
+        (
+            CliRunner().invoke(app, ["study", "revalidate", str(tmp_path / "junk.json")]),
+            "not a study's JSON",
+        ),
+    ):  # fmt: skip
+        assert call.exit_code == 2 and message in call.stderr, call.output
+    assert not (tmp_path / "out").exists()
