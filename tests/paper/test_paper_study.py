@@ -506,8 +506,13 @@ def test_a_reflight_cut_off_by_a_kill_is_flown_when_the_study_starts_again(
     status, finished = _rows(db)[cut]
     assert status == "done" and finished is not None
     with sqlite3.connect(db) as con:
-        (enqueues,) = con.execute("SELECT enqueues FROM samples WHERE id = ?", (cut,)).fetchone()
-    assert enqueues == 2  # its first job died with the killed run; this one flew it
+        attempts, enqueues = con.execute(
+            "SELECT attempts, enqueues FROM samples WHERE id = ?", (cut,)
+        ).fetchone()
+    # its first job died with the killed run and one more flew it. (The restarted task's
+    # coordinator may give the row a job too, once it has waited past the sweep's grace; that
+    # job is dropped with the coordinator's executor, unrun, and counts no attempt.)
+    assert attempts == 2 and enqueues >= 2
     report = json.loads((out / "study.json").read_text())
     designs = report["evaluation"]["designs"]
     assert all(d["done"] == d["flights"] == 2 for d in designs.values())
