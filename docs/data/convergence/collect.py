@@ -134,7 +134,12 @@ def _root(root: Path) -> tuple[dict[str, Any], dict[tuple[str, str], dict[str, A
 
 def main(args: list[str]) -> None:
     boxes = [(Path(a), *_root(Path(a))) for a in args]
-    specs = {str(root): box_specs for root, box_specs, _ in boxes}
+    # each box by its grid: the folders' paths are the machine's, not the study's
+    specs = {
+        str(next(iter(box_specs.values()))["grid"]): box_specs
+        for _, box_specs, _ in boxes
+        if box_specs
+    }
     flights: dict[tuple[str, str], dict[str, Any]] = {}
     grids: dict[tuple[str, str], int | None] = {}
     for _, box_specs, box_flights in boxes:
