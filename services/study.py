@@ -73,47 +73,34 @@ class JobRunner:
         from shared.store import samples
         from shared.store.models import SampleRow
 
-        # Rows a killed run left queued again (its jobs died with it; this executor is new
-        # and holds none): a new job each, or they would be read back as lost flights.
-        with self.store.reader() as s:
-            found = (s.get(SampleRow, x.sample_id) for x in specs)
-            stranded = {
-                r.id: r.enqueues
-                for r in found
-                if r is not None and r.status == "queued" and r.enqueues > 0
-            }
         news = [samples.NewSample(spec=x, owner="study", key=x.sample_id) for x in specs]
         submit_samples(self.store, self.executor, SAMPLE_JOB, news)
-        enqueue_specs(
-            self.store,
-            self.executor,
-            SAMPLE_JOB,
-            [x for x in specs if x.sample_id in stranded],
-            enqueue={k: n + 1 for k, n in stranded.items()},
-        )
         self.executor.drain()
-        # A job lost with its process (a pool's process that died) leaves its row unfinished
-        # under a lease nobody renews. Once drain returns no job of this runner runs, so
-        # each such row goes back to the queue with a new job; every claim counts an
-        # attempt, so a sample that keeps losing its process fails after its retries.
-        for _ in range(self.config.job_retries + 2):
+        # Once drain returns no job of this runner runs, so a row still unfinished has no
+        # job that will finish it: one a killed run left queued again (its job died with
+        # it; this executor is new and holds none), or one whose job was lost with its
+        # process (a pool's process that died), under a lease nobody renews. Each goes back
+        # to the queue with a new job, or it would be read back as a lost flight; every
+        # claim counts an attempt, so a sample that keeps losing its process fails after
+        # its retries (the first round may be a killed run's rows, which count none).
+        for _ in range(self.config.job_retries + 3):
             with self.store.session() as s:
-                orphans = {
+                unfinished = {
                     r.id: r.enqueues
                     for r in (s.get(SampleRow, x.sample_id) for x in specs)
                     if r is not None and r.status not in FINAL_SAMPLE_STATUSES
                 }
-                for sample_id in orphans:
+                for sample_id in unfinished:
                     samples.requeue(s, sample_id)
-            if not orphans:
+            if not unfinished:
                 break
-            log.warning("study: %d flights lost with their process, run again", len(orphans))
+            log.info("study: %d flights without a job, given one", len(unfinished))
             enqueue_specs(
                 self.store,
                 self.executor,
                 SAMPLE_JOB,
-                [x for x in specs if x.sample_id in orphans],
-                enqueue={k: n + 1 for k, n in orphans.items()},
+                [x for x in specs if x.sample_id in unfinished],
+                enqueue={k: n + 1 for k, n in unfinished.items()},
             )
             self.executor.drain()
         with self.store.reader() as s:
