@@ -57,7 +57,7 @@ FIDELITIES: dict[str, Fidelity] = {
         "nested2",
         1.0,
         "the task's box with one finer level about the seed (2× at the seed, the block "
-        "fitted to it): a 0.8-s flight of seed30 as uniform 81³ flies it, at 0.43 of its CPU "
+        "fitted to it): a 0.8-s flight of seed30 as uniform 81³ flies it, at about half its CPU "
         "time (docs/studies/refinement.md §2.5, §3.5)",
         levels=2,
     ),
@@ -65,8 +65,8 @@ FIDELITIES: dict[str, Fidelity] = {
         "nested3",
         1.0,
         "the task's box with two finer levels about the seed (4× at the seed; the finest "
-        "fitted to it, level 1 to the finest): about 19–22 CPU minutes for 1 s of a natural "
-        "single wing on 41³ (docs/studies/refinement.md §2.5)",
+        "fitted to it, level 1 to the finest): about 25 CPU minutes for 1 s of a natural "
+        "single wing on 41³ on one core (docs/studies/refinement.md §2.5)",
         levels=3,
     ),
 }

@@ -26,23 +26,10 @@ static void NAME(load_row)(float *dst, const float *s32, const PTYPE *s16, size_
         const float off = k == 0 ? 1.0f : 0.0f;
         for (int z = 0; z < n; z++) out[z] = src[z] - off;
     }
-    for (int z = 1; z <= n; z++)
-        dst[4 * w + z] = dst[w + z] * dst[w + z] + dst[2 * w + z] * dst[2 * w + z] +
-                         dst[3 * w + z] * dst[3 * w + z];
     for (int k = 0; k < 6; k++)
         NAME(widen)(s16 + k * total + base, dst + (5 + k) * w + 1, n, p_inv);
-    {
-        const float *vx = dst + w, *vy = dst + 2 * w, *vz = dst + 3 * w;
-        const float *pxx = dst + 5 * w, *pyy = dst + 6 * w, *pzz = dst + 7 * w;
-        const float *pxy = dst + 8 * w, *pxz = dst + 9 * w, *pyz = dst + 10 * w;
-        float *qx = dst + 11 * w, *qy = dst + 12 * w, *qz = dst + 13 * w, *tr = dst + 14 * w;
-        for (int z = 1; z <= n; z++) {
-            tr[z] = pxx[z] + pyy[z] + pzz[z];
-            qx[z] = pxx[z] * vx[z] + pxy[z] * vy[z] + pxz[z] * vz[z];
-            qy[z] = pxy[z] * vx[z] + pyy[z] * vy[z] + pyz[z] * vz[z];
-            qz[z] = pxz[z] * vx[z] + pyz[z] * vy[z] + pzz[z] * vz[z];
-        }
-    }
+    row_products(dst + w, dst + 2 * w, dst + 3 * w, dst + 5 * w, w, 1, n + 1, dst + 4 * w,
+                 dst + 11 * w);
     for (int k = 0; k < NC; k++) {
         dst[k * w] = periodic ? dst[k * w + n] : far[k];
         dst[k * w + n + 1] = periodic ? dst[k * w + 1] : far[k];

@@ -40,6 +40,7 @@ static void LNAME(parent_cube)(int nb, int nc, const float *a32, const PTYPE *a1
                 const PTYPE *s16 = s ? b16 : a16;
                 if (w == 0.0f && wp == 0.0f) continue;
                 const float *r = s32 + src;
+#pragma GCC ivdep /* the cube is not the parent's state: else gcc keeps this loop scalar */
                 for (int z = 0; z < e; z++) {
                     const float wr = w * r[z];
                     dst[z] += wr;
@@ -361,20 +362,6 @@ int LNAME(samara_level_restrict)(int nb, int nc, float *c32, PTYPE *c16, int nf,
  * z at dst[k · n + z]: ρ − 1, v*, |v*|², P, P v*, tr P (as the streaming buffers a row). The
  * row starts at cell base and steps by stride: 1 along z, n along y (gathered into tmp, n
  * values, first). */
-static inline void LNAME(row_products)(const float *restrict vx, const float *restrict vy,
-                                       const float *restrict vz, const float *restrict p,
-                                       int n, int z0, int z1, float *restrict v2,
-                                       float *restrict q) {
-    const float *pxx = p, *pyy = p + n, *pzz = p + 2 * n, *pxy = p + 3 * n;
-    const float *pxz = p + 4 * n, *pyz = p + 5 * n;
-    for (int z = z0; z < z1; z++) {
-        v2[z] = vx[z] * vx[z] + vy[z] * vy[z] + vz[z] * vz[z];
-        q[z] = pxx[z] * vx[z] + pxy[z] * vy[z] + pxz[z] * vz[z];
-        q[n + z] = pxy[z] * vx[z] + pyy[z] * vy[z] + pyz[z] * vz[z];
-        q[2 * n + z] = pxz[z] * vx[z] + pyz[z] * vy[z] + pzz[z] * vz[z];
-        q[3 * n + z] = pxx[z] + pyy[z] + pzz[z];
-    }
-}
 
 static void LNAME(load_cells)(float *restrict dst, const float *s32, const PTYPE *s16,
                               size_t total, size_t base, size_t stride, int z0, int z1, int n,
@@ -397,8 +384,8 @@ static void LNAME(load_cells)(float *restrict dst, const float *s32, const PTYPE
         }
         LNAME(widen)(p, dst + (5 + k) * n + z0, len, p_inv);
     }
-    LNAME(row_products)(dst + n, dst + 2 * n, dst + 3 * n, dst + 5 * n, n, z0, z1, dst + 4 * n,
-                        dst + 11 * n);
+    row_products(dst + n, dst + 2 * n, dst + 3 * n, dst + 5 * n, n, z0, z1, dst + 4 * n,
+                 dst + 11 * n);
 }
 
 /* f_i − w_i of velocity c rebuilt from cell z of a row loaded by LNAME(load_cells). */

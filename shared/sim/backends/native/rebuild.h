@@ -1,5 +1,6 @@
-/* The D3Q27 velocities and the rebuild of f_i from a cell's ten moments, shared by the
- * stream–collide (lbm.c) and the coupling of nested levels (levels.c). */
+/* The D3Q27 velocities, the rebuild of f_i from a cell's ten moments and the per-cell
+ * products it takes, shared by the stream–collide (lbm.c) and the coupling of nested levels
+ * (levels.c). */
 #ifndef SAMARA_SIM_REBUILD_H
 #define SAMARA_SIM_REBUILD_H
 
@@ -75,6 +76,25 @@ static inline float rebuild(int cx, int cy, int cz, float r, float vx, float vy,
            rebuild_q(cx, cy, cz, r - 1.0f, vx, vy, vz, v2, pxx, pyy, pzz, pxy, pxz, pyz,
                      pxx * vx + pxy * vy + pxz * vz, pxy * vx + pyy * vy + pyz * vz,
                      pxz * vx + pyz * vy + pzz * vz, pxx + pyy + pzz);
+}
+
+/* The per-cell products rebuild_q takes beside a row of moments (components stride apart,
+ * cells [z0, z1)): v2 = |v*|² and q = (P v*, tr P), four components stride apart. The
+ * pointers are restrict, the regions disjoint: without that gcc kept the loop scalar, and
+ * the streaming loads each row three times, which made it a large share of the
+ * stream–collide's time (docs/studies/performance.md). */
+static inline void row_products(const float *restrict vx, const float *restrict vy,
+                                const float *restrict vz, const float *restrict p, int stride,
+                                int z0, int z1, float *restrict v2, float *restrict q) {
+    const float *pxx = p, *pyy = p + stride, *pzz = p + 2 * stride, *pxy = p + 3 * stride;
+    const float *pxz = p + 4 * stride, *pyz = p + 5 * stride;
+    for (int z = z0; z < z1; z++) {
+        v2[z] = vx[z] * vx[z] + vy[z] * vy[z] + vz[z] * vz[z];
+        q[z] = pxx[z] * vx[z] + pxy[z] * vy[z] + pxz[z] * vz[z];
+        q[stride + z] = pxy[z] * vx[z] + pyy[z] * vy[z] + pyz[z] * vz[z];
+        q[2 * stride + z] = pxz[z] * vx[z] + pyz[z] * vy[z] + pzz[z] * vz[z];
+        q[3 * stride + z] = pxx[z] + pyy[z] + pzz[z];
+    }
 }
 
 #endif
